@@ -15,8 +15,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from jsonschema import Draft202012Validator
-from jsonschema.exceptions import SchemaError
+import jsonschema_rs
 
 from .envelope import Message
 from .paths import SCHEMAS
@@ -26,6 +25,10 @@ class UnknownSchema(KeyError):
     """A message type with no schema file."""
 
 
+class SchemaError(ValueError):
+    """A schema file that is not a valid JSON Schema 2020-12 document (or lacks x-version)."""
+
+
 @dataclass(frozen=True)
 class Schema:
     """One message type: its name, version and the composed schema of the whole message."""
@@ -33,7 +36,7 @@ class Schema:
     name: str
     version: int
     document: dict[str, Any]
-    validator: Draft202012Validator
+    validator: jsonschema_rs.Draft202012Validator
 
     def json_bytes(self) -> bytes:
         """The composed schema as written into recordings."""
@@ -43,13 +46,17 @@ class Schema:
         """None if the message fits, else a one-line reason naming the first bad path."""
         if message.schema != self.name or message.version != self.version:
             return f"schema {message.schema} v{message.version}, expected {self.name} v{self.version}"
+        wire = message.to_wire()
         try:
-            error = next(iter(self.validator.iter_errors(message.to_wire())), None)
-        except (RecursionError, Exception) as exc:  # a hostile body must not take the module down
-            return f"(root): cannot validate: {type(exc).__name__}"
-        if error is None:
-            return None
-        where = "/".join(str(part) for part in error.absolute_path) or "(root)"
+            if self.validator.is_valid(wire):
+                return None
+            error = next(iter(self.validator.iter_errors(wire)))
+        except (RecursionError, ValueError, TypeError) as exc:  # non-string keys, bytes: never crash on input
+            return f"(root): cannot validate: {exc}"[:300]
+        where = "/".join(str(part) for part in error.instance_path) or "(root)"
+        if error.instance is None and "null is not of type" in error.message:
+            # jsonschema-rs sees NaN and infinities as null: say what they are.
+            return f"{where}: not a finite number"
         return f"{where}: {error.message}"[:300]
 
 
@@ -65,7 +72,10 @@ def _compose(name: str, body: dict[str, Any], envelope: dict[str, Any]) -> dict[
     props["schema"] = {"const": name}
     props["version"] = {"const": version}
     props["body"] = {k: v for k, v in body.items() if k not in ("$schema", "x-version", "$id")}
-    Draft202012Validator.check_schema(document)
+    try:
+        jsonschema_rs.validator_for(document)
+    except jsonschema_rs.ValidationError as exc:
+        raise SchemaError(f"schemas/{name}.json: not a valid JSON Schema: {exc.message}") from None
     return document
 
 
@@ -87,7 +97,7 @@ class Registry:
                 name=path.stem,
                 version=body["x-version"],
                 document=document,
-                validator=Draft202012Validator(document),
+                validator=jsonschema_rs.Draft202012Validator(document),
             )
 
     def __getitem__(self, name: str) -> Schema:

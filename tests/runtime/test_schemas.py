@@ -6,13 +6,12 @@ import copy
 import importlib.util
 import json
 
+import jsonschema_rs
 import pytest
-from jsonschema import Draft202012Validator
-from jsonschema.exceptions import SchemaError
 
 from services.runtime.envelope import Message, decode, encode
 from services.runtime.paths import SCHEMAS, WIRING
-from services.runtime.schemas import Registry, UnknownSchema, registry
+from services.runtime.schemas import Registry, SchemaError, UnknownSchema, registry
 from services.runtime.wiring import RUNTIME_CHANNELS, load
 
 NODE = {"id": "object", "activation": 0.5}
@@ -103,7 +102,7 @@ def test_every_file_composes():
         assert schema.version == json.loads((SCHEMAS / f"{name}.json").read_text())["x-version"]
         assert schema.document["$id"] == f"lida:{name}/v{schema.version}"
         assert schema.document["properties"]["schema"] == {"const": name}
-        Draft202012Validator.check_schema(schema.document)
+        jsonschema_rs.validator_for(schema.document)  # raises on a document that is no valid schema
         assert json.loads(schema.json_bytes()) == schema.document
         assert schema.json_bytes() == again[name].json_bytes()  # stable bytes for recordings
 
@@ -242,3 +241,14 @@ def test_errors_explains_a_deeply_nested_body_rather_than_raising():
         value = [value]
     reason = registry()["features"].errors(message("features", {"features": {"n": value}}))
     assert isinstance(reason, str) and ("cannot validate" in reason or reason.startswith("body/features/n"))
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), float("-inf")])
+def test_non_finite_numbers_are_invalid_and_named(value):
+    body = {**MINIMAL["sensor_frame"], "aperture": value}
+    assert registry()["sensor_frame"].errors(message("sensor_frame", body)) == "body/aperture: not a finite number"
+
+
+def test_a_body_with_a_non_string_key_is_invalid_not_a_crash():
+    body = {**MINIMAL["features"], "features": {1: 2.0}}
+    assert "cannot validate" in registry()["features"].errors(message("features", body))

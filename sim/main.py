@@ -1,6 +1,6 @@
 """sim: the MuJoCo world as a process of the mind; it owns simulated time."""
 
-from services.runtime import run
+from services.runtime.service import run
 
 from .core import SimCore
 

@@ -1,6 +1,6 @@
 """global_workspace: LIDA's Global Workspace as a process: attention codelets, coalitions, the broadcast."""
 
-from services.runtime import run
+from services.runtime.service import run
 
 from .core import GlobalWorkspaceCore
 

@@ -1,6 +1,6 @@
 """perception: LIDA's Perceptual Associative Memory as a process: features in, percepts out."""
 
-from services.runtime import run
+from services.runtime.service import run
 
 from .core import PerceptionCore
 

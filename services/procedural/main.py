@@ -1,6 +1,6 @@
 """procedural: LIDA's Procedural Memory and Action Selection as a process: broadcasts in, behaviors out."""
 
-from services.runtime import run
+from services.runtime.service import run
 
 from .core import ProceduralCore
 

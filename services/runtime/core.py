@@ -8,6 +8,7 @@ Zenoh or a clock, so the same core runs live, under test and under replay.
 from __future__ import annotations
 
 import dataclasses
+import zlib
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -68,13 +69,6 @@ class Core:
         """Advance to `tick` with the inputs consumed since the last step."""
         return {}
 
-    def save(self) -> dict[str, Any]:
-        """Long-term memory as plain data (kept across trials and restarts)."""
-        return {}
-
-    def load(self, state: dict[str, Any]) -> None:
-        """Restore long-term memory saved by `save`."""
-
     def stop(self) -> None:
         """Release anything the core holds."""
 
@@ -82,3 +76,8 @@ class Core:
 def params_dict(params: Any) -> dict[str, Any]:
     """Parameters as plain data, for recordings."""
     return dataclasses.asdict(params)
+
+
+def module_seed(seed: int, module: str) -> int:
+    """Each module's own seed, stable across runs and platforms."""
+    return zlib.crc32(f"{seed}:{module}".encode())

@@ -1,9 +1,10 @@
-"""The mock shell: every core of a mind stepped in one process, without Zenoh.
+"""The mock shell: cores of a mind stepped in one process, by the lockstep rule, without Zenoh.
 
-It keeps lockstep's semantics exactly (a core at tick t consumes every message
-stamped before t on its ports, in (tick, src, seq) order), so what it produces is
-what the distributed lockstep mind records. Tests of cognition use it, and the
-benchmark uses it as the baseline of the distributed mind's speed.
+Each core has the same `Lockstep` the shell gives it over the wire: it steps tick t once
+its producers have promised through t - 1, and consumes what is stamped before t. So what
+this produces is what the distributed lockstep mind records. Tests of cognition use it (a
+test may stand in for a module with `feed` and `promise`), and the benchmark uses it as
+the baseline of the distributed mind's speed.
 """
 
 from __future__ import annotations
@@ -13,17 +14,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .core import Core
+from .core import Core, module_seed
 from .declarations import build
 from .envelope import Message, decode, encode
+from .lockstep import Lockstep, Port
 from .schemas import Registry, registry
-from .service import module_seed
 from .wiring import Wiring
+
+
+class Deadlock(RuntimeError):
+    """No core can step: the wiring has a loop without delay, or a fed module stopped promising."""
 
 
 @dataclass
 class InProcessMind:
-    """Cores wired as mind.toml says, stepped tick by tick."""
+    """Cores wired as mind.toml says; modules without a core here are fed by the caller."""
 
     mind: Wiring
     cores: dict[str, Core]
@@ -44,49 +49,76 @@ class InProcessMind:
             cores[name] = core_cls(params, module_seed(seed, name))
         return cls(mind, cores, **kw)
 
-    def run(self, ticks: int, on_tick: Callable[[int], None] | None = None) -> list[Message]:
-        """Step every core through ticks 0..ticks; returns every message published, in order."""
-        pending: dict[str, list[Message]] = {name: [] for name in self.mind.names}
-        next_tick = {name: core.first_tick() for name, core in self.cores.items()}
-        seqs: dict[str, int] = {}
-        routes = {
-            name: {f"{i.module}/{i.channel}": i.port for i in module.inputs}
-            for name, module in self.mind.modules.items()
+    def __post_init__(self) -> None:
+        self._lockstep = {
+            name: Lockstep(Port(i.module, i.channel, i.port) for i in self.mind[name].inputs) for name in self.cores
         }
-        for tick in range(ticks + 1):
-            produced: list[Message] = []
-            for name, core in self.cores.items():
-                if next_tick[name] != tick:
-                    continue
-                inputs = self._take(pending[name], tick)
-                outputs = core.step(tick, inputs)
-                next_tick[name] = core.next_step_tick(tick)
-                for channel, bodies in outputs.items():
-                    for body in bodies:
-                        produced.append(self._message(name, channel, tick, body, seqs))
-            for message in produced:
-                self.log.append(message)
-                source = message.key.split("/", 2)[2]
-                for consumer, route in routes.items():
-                    if source in route:
-                        pending[consumer].append((route[source], message))  # type: ignore[arg-type]
-            if on_tick is not None:
-                on_tick(tick)
-        return self.log
+        self._next = {name: core.first_tick() for name, core in self.cores.items()}
+        self._seqs: dict[tuple[str, str], int] = {}
+        self._consumers: dict[str, list[str]] = {
+            module: [name for name in self.cores if module in self.mind[name].producers] for module in self.mind.names
+        }
+        self._order = {name: index for index, name in enumerate(self.mind.names)}
+        for name, core in self.cores.items():
+            self.promise(name, core.first_tick() - 1)
 
-    def _take(self, pending: list, tick: int) -> dict[str, list[Message]]:
-        taken = [(port, m) for port, m in pending if m.tick < tick]
-        pending[:] = [(port, m) for port, m in pending if m.tick >= tick]
-        inputs: dict[str, list[Message]] = {}
-        for port, message in sorted(taken, key=lambda pm: (pm[1].tick, pm[1].src, pm[1].seq)):
-            inputs.setdefault(port, []).append(message)
-        return inputs
-
-    def _message(self, module: str, channel: str, tick: int, body: dict, seqs: dict[str, int]) -> Message:
+    # ----- standing in for a module --------------------------------------------------
+    def feed(self, module: str, channel: str, tick: int, body: dict[str, Any]) -> Message:
+        """Publish one body as `module` would (stamped, seq'd, through the codec), to its consumers."""
         key = f"lida/{self.agent}/{module}/{channel}"
-        seq = seqs.get(key, -1) + 1
-        seqs[key] = seq
+        seq = self._seqs.get((module, channel), -1) + 1
+        self._seqs[(module, channel)] = seq
         schema = self.schemas[self.mind.schema_of(module, channel)]
         message = Message(schema.name, schema.version, module, seq, tick, body, key)
         # Through the codec as on the wire, so bodies compare exactly with a recording.
-        return decode(encode(message), key) if self.wire else message
+        message = decode(encode(message), key) if self.wire else message
+        self.log.append(message)
+        for consumer in self._consumers[module]:
+            self._lockstep[consumer].receive(module, channel, message)
+        return message
+
+    def promise(self, module: str, through: int, final: bool = False) -> None:
+        """`module` will publish nothing more stamped at or before `through`."""
+        seqs = {c: self._seqs.get((module, c), -1) for c in self.mind[module].publishes}
+        for consumer in self._consumers[module]:
+            self._lockstep[consumer].promise(module, through, seqs, final)
+
+    # ----- stepping ----------------------------------------------------------------------
+    def step_until(self, last: int) -> None:
+        """Step every core through its ticks up to `last`, as far as the lockstep rule allows."""
+        while True:
+            stepped = False
+            for name, core in self.cores.items():
+                tick = self._next[name]
+                if tick > last or not self._lockstep[name].ready(tick):
+                    continue
+                outputs = core.step(tick, self._lockstep[name].take(tick))
+                for channel, bodies in outputs.items():
+                    if channel not in self.mind[name].publishes:
+                        raise KeyError(f"{name} core output {channel!r} is not in mind.toml's publishes")
+                    for body in bodies:
+                        self.feed(name, channel, tick, body)
+                self.promise(name, core.next_output_tick(tick) - 1)
+                self._next[name] = core.next_step_tick(tick)
+                stepped = True
+            if not stepped:
+                return
+
+    def run(self, ticks: int, on_tick: Callable[[int], None] | None = None) -> list[Message]:
+        """Step every core through ticks 0..ticks; returns every message published, in tick order."""
+        done = 0
+        while done <= ticks:
+            upto = min(ticks, done + 999)
+            self.step_until(upto)
+            behind = {name: t for name, t in self._next.items() if t <= upto}
+            if behind:
+                waiting = {name: self._lockstep[name].waiting(t) for name, t in behind.items()}
+                raise Deadlock(f"cores cannot step: {waiting}")
+            if on_tick is not None:
+                for tick in range(done, upto + 1):
+                    on_tick(tick)
+            done = upto + 1
+        for name in self.cores:
+            self.promise(name, ticks, final=True)
+        self.log.sort(key=lambda m: (m.tick, self._order.get(m.src, len(self._order))))
+        return self.log

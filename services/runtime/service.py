@@ -10,9 +10,8 @@ from __future__ import annotations
 import logging
 import os
 import sys
-import zlib
 
-from .core import Core
+from .core import Core, module_seed
 from .declarations import DeclarationError, section
 from .schemas import SchemaError
 from .settings import Settings, SettingsError, from_env
@@ -20,11 +19,6 @@ from .shell import Shell
 from .wiring import WiringError, wiring
 
 StartupErrors = (SettingsError, DeclarationError, WiringError, SchemaError)
-
-
-def module_seed(seed: int, module: str) -> int:
-    """Each module's own seed, stable across runs and platforms."""
-    return zlib.crc32(f"{seed}:{module}".encode())
 
 
 def configure_logging(settings: Settings) -> None:

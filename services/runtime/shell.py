@@ -1,31 +1,31 @@
-"""The one runtime shell every module runs in: Zenoh, pacing, watermarks, health.
+"""The one runtime shell every module runs in: Zenoh, pacing, health, signals.
 
 The shell owns everything that is not cognition. It opens the session, declares a
-bounded subscriber per consumed key, decodes and validates at the boundary (bad
-input is counted, logged once per key and reason, and dropped), drives the core by
-the pacing, publishes outputs, manifests and watermarks, keeps the liveliness token
-and the health channel, and closes cleanly on SIGTERM or SIGINT.
+subscriber per consumed key (the callback only queues), decodes and validates at the
+boundary (bad input is counted, logged once per key and reason, and dropped), drives the
+core by the pacing, publishes outputs, manifests and watermarks, keeps the liveliness
+token and the health channel, and closes cleanly on SIGTERM or SIGINT.
 
 Pacings:
-- lockstep: the core steps at tick t once every producer has promised (watermark)
-  to send nothing more stamped before t and every message it promised has arrived;
-  inputs are exactly the messages stamped before t, in (tick, src, seq) order. The
-  same seed and config therefore give the same recording.
-- realtime: the clock module paces ticks to the wall clock (times LIDA_RATE) and
-  publishes them; the others step when the clock passes their scheduled ticks and
-  consume whatever has arrived: LIDA's true asynchrony.
+- lockstep: the rule of `lockstep.Lockstep`: step t once every producer has promised
+  through t - 1 and all it promised has arrived; consume what is stamped before t.
+- realtime: the clock module paces ticks to the wall clock (times LIDA_RATE) and says
+  where it is every `CLOCK_EVERY` ticks; the others step their scheduled ticks as the
+  clock's pace brings them, never more than `CLOCK_EVERY` ticks past the last clock
+  heard, and consume whatever has arrived: LIDA's true asynchrony. A module that falls
+  behind steps only its latest due tick (the core sees the elapsed ticks) and counts
+  the steps it skipped in health.
 """
 
 from __future__ import annotations
 
 import contextlib
-import functools
 import logging
 import signal
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import zenoh
@@ -33,6 +33,7 @@ import zenoh
 from .core import Core, Inputs
 from .envelope import DecodeError, Message, decode, encode
 from .inbox import Inbox
+from .lockstep import Lockstep, Port
 from .schemas import Registry, registry
 from .settings import Settings
 from .wiring import Wiring, wiring
@@ -42,15 +43,7 @@ HEALTH_PERIOD_S = 1.0
 STALL_WARN_S = 5.0
 END_WAIT_S = 60.0
 DRAIN_S = 0.5
-
-
-@dataclass
-class Progress:
-    """What one producer has promised in lockstep."""
-
-    through: int = -1
-    seqs: dict[str, int] = field(default_factory=dict)
-    final: bool = False
+CLOCK_EVERY = 10  # ticks between realtime clock messages
 
 
 @dataclass
@@ -61,7 +54,29 @@ class Counters:
     msgs_out: int = 0
     invalid: int = 0
     steps: int = 0
+    skipped: int = 0
     wait_s: float = 0.0
+
+
+@dataclass
+class Clock:
+    """The last realtime clock message heard: its tick, pace, and when (monotonic s) it arrived."""
+
+    tick: int = -1
+    rate: float = 1.0
+    every: int = 1
+    at: float = 0.0
+
+    def now(self, wall: float) -> int:
+        """The tick the clock's pace has reached by `wall`, never past its next message."""
+        if self.tick < 0:
+            return -1
+        ahead = int((wall - self.at) * 1000.0 * self.rate)
+        return self.tick + max(0, min(ahead, self.every))
+
+    def wall_of(self, tick: int) -> float:
+        """When (monotonic s) the clock's pace reaches `tick`."""
+        return self.at + (tick - self.tick) / (1000.0 * self.rate)
 
 
 class Shell:
@@ -90,16 +105,15 @@ class Shell:
         self.inbox = Inbox()
         self.counters = Counters()
         self.stopping = False
+        self.lockstep = Lockstep(Port(i.module, i.channel, i.port) for i in self.wiring.inputs)
         self._logged: set[tuple[str, str]] = set()
         self._seq: dict[str, int] = {}
-        self._buffers: dict[str, list[Message]] = {i.port: [] for i in self.wiring.inputs}
-        self._routes = {settings.key(i.module, i.channel): (i.port, i.schema) for i in self.wiring.inputs}
-        self._received: dict[str, int] = {key: -1 for key in self._routes}
+        self._data = {settings.key(i.module, i.channel): (i.module, i.channel, i.schema) for i in self.wiring.inputs}
         watched = self.mind.names if self.is_clock else self.wiring.producers
-        self._progress = {m: Progress() for m in watched}
-        self._watermark_keys = {settings.key(m, "watermark"): m for m in watched}
+        self._watermarks = {settings.key(m, "watermark"): m for m in watched}
+        self._finals: set[str] = set()
         self._clock_key = settings.key(self.mind.clock, "clock")
-        self._clock_tick = -1
+        self._clock = Clock()
         self._newest = -1
         self._alive: set[str] = set()
         self._promised = -2
@@ -141,9 +155,9 @@ class Shell:
 
     def _declare(self) -> None:
         s = self.session
-        keys = set(self._routes)
+        keys = set(self._data)
         if self.settings.pacing == "lockstep":
-            keys |= set(self._watermark_keys)
+            keys |= set(self._watermarks)
         elif not self.is_clock:
             keys.add(self._clock_key)
         self._subscribers = [s.declare_subscriber(key, self._on_sample) for key in sorted(keys)]
@@ -198,73 +212,44 @@ class Shell:
         if time.monotonic() >= self._next_health:
             self._publish_health()
 
-    def _accept(self, key: str, payload: bytes) -> None:
+    def _valid(self, key: str, payload: bytes, schema: str) -> Message | None:
+        """The decoded message if it fits `schema`; else counted, logged once, None."""
         try:
             message = decode(payload, key)
         except DecodeError as exc:
             self._invalid(key, "decode", str(exc))
-            return
-        if key in self._routes:
-            port, schema = self._routes[key]
-        elif key in self._watermark_keys:
-            port, schema = "", "watermark"
-        elif key == self._clock_key:
-            port, schema = "", "clock"
-        else:
-            self._invalid(key, "key", "not a key this module consumes")
-            return
-        reason = self.schemas[schema].errors(message)
+            return None
+        expected = self.schemas[schema]
+        reason = expected.errors(message)
         if reason is not None:
-            expected = self.schemas[schema]
             kind = "version" if (message.schema, message.version) != (expected.name, expected.version) else "schema"
             self._invalid(key, kind, reason)
-            return
-        self._newest = max(self._newest, message.tick)
-        if port:
-            self._received[key] = max(self._received[key], message.seq)
-            self._buffers[port].append(message)
-        elif schema == "watermark":
-            self._on_watermark(self._watermark_keys[key], message)
+            return None
+        return message
+
+    def _accept(self, key: str, payload: bytes) -> None:
+        if key in self._data:
+            module, channel, schema = self._data[key]
+            message = self._valid(key, payload, schema)
+            if message is not None:
+                self._newest = max(self._newest, message.tick)
+                self.lockstep.receive(module, channel, message)
+        elif key in self._watermarks:
+            message = self._valid(key, payload, "watermark")
+            if message is not None:
+                body = message.body
+                module = self._watermarks[key]
+                self.lockstep.promise(module, body["through"], body["seqs"], body["final"])
+                if body["final"]:
+                    self._finals.add(module)
+        elif key == self._clock_key:
+            message = self._valid(key, payload, "clock")
+            if message is not None and message.tick > self._clock.tick:
+                body = message.body
+                self._clock = Clock(message.tick, body["rate"], body.get("every", 1), time.monotonic())
+                self._newest = max(self._newest, message.tick)
         else:
-            self._clock_tick = max(self._clock_tick, message.tick)
-
-    def _on_watermark(self, module: str, message: Message) -> None:
-        progress = self._progress[module]
-        body = message.body
-        if body["through"] >= progress.through:
-            progress.through = body["through"]
-            progress.seqs = dict(body["seqs"])
-        progress.final = progress.final or body["final"]
-
-    def _on_stall(self, tick: int) -> None:
-        """Lockstep waited long: say for what, so a hung mind explains itself."""
-        waiting = []
-        for module, progress in self._progress.items():
-            if module not in self.wiring.producers:
-                continue
-            if progress.through < tick - 1:
-                waiting.append(f"{module} (promised through {progress.through})")
-            for key, seq in self._missing(module).items():
-                waiting.append(f"{key} seq {seq}")
-        self.log.warning("%s: tick %d still waiting for %s", self.name, tick, ", ".join(waiting) or "nothing")
-
-    def _missing(self, module: str) -> dict[str, int]:
-        progress = self._progress[module]
-        missing = {}
-        for channel, seq in progress.seqs.items():
-            key = self.settings.key(module, channel)
-            if key in self._received and self._received[key] < seq:
-                missing[key] = seq
-        return missing
-
-    def _ready(self, tick: int) -> bool:
-        for module in self.wiring.producers:
-            progress = self._progress[module]
-            if progress.through < tick - 1 and not progress.final:
-                return False
-            if self._missing(module):
-                return False
-        return True
+            self._invalid(key, "key", "not a key this module consumes")
 
     def _wait(self, condition: Callable[[], bool], what: Callable[[], None] | None = None) -> bool:
         """Pump until condition holds; False if stopping first."""
@@ -291,23 +276,6 @@ class Shell:
             self.log.info("%s: all of the mind is up (%s pacing)", self.name, self.settings.pacing)
 
     # ----- stepping --------------------------------------------------------------
-    def _take(self, tick: int | None) -> Inputs:
-        """Inputs stamped before `tick` (all of them when None), oldest first."""
-        inputs: Inputs = {}
-        for port, buffer in self._buffers.items():
-            if not buffer:
-                continue
-            if tick is None:
-                taken, kept = buffer, []
-            else:
-                taken = [m for m in buffer if m.tick < tick]
-                kept = [m for m in buffer if m.tick >= tick]
-            if taken:
-                taken.sort(key=lambda m: (m.tick, m.src, m.seq))
-                inputs[port] = taken
-            self._buffers[port] = kept
-        return inputs
-
     def _step(self, tick: int, inputs: Inputs) -> None:
         outputs = self.core.step(tick, inputs)
         self.counters.steps += 1
@@ -353,9 +321,17 @@ class Shell:
                 if self.is_clock:
                     self._wait_for_end()
                 return
-            if not self._wait(functools.partial(self._ready, tick), functools.partial(self._on_stall, tick)):
-                return
-            self._step(tick, self._take(tick))
+            ready = self.lockstep.ready
+            if not ready(tick):
+                stalled = tick
+
+                def say() -> None:
+                    waiting = ", ".join(self.lockstep.waiting(stalled)) or "nothing"
+                    self.log.warning("%s: tick %d still waiting for %s", self.name, stalled, waiting)
+
+                if not self._wait(lambda: ready(stalled), say):
+                    return
+            self._step(tick, self.lockstep.take(tick))
             self._promise(self.core.next_output_tick(tick) - 1)
             tick = self.core.next_step_tick(tick)
 
@@ -365,12 +341,16 @@ class Shell:
         others = [m for m in self.mind.names if m != self.name]
 
         def done() -> bool:
-            return all(self._progress[m].final for m in others) or time.monotonic() > deadline
+            return all(m in self._finals for m in others) or time.monotonic() > deadline
 
         self._wait(done)
-        late = [m for m in others if not self._progress[m].final]
+        late = [m for m in others if m not in self._finals]
         if late:
             self.log.warning("%s: ending without final watermarks from %s", self.name, ", ".join(late))
+        self._linger()
+
+    def _linger(self) -> None:
+        """Keep the session up a moment so the last messages reach everyone."""
         end = time.monotonic() + DRAIN_S
         while time.monotonic() < end and not self.stopping:
             self._pump(0.05)
@@ -384,26 +364,31 @@ class Shell:
             while not self.stopping and time.monotonic() < due:
                 self._pump(due - time.monotonic())
             self._pump(0)
-            self._publish("clock", tick, {"rate": self.settings.rate})
-            self._step(tick, self._take(None))
+            if tick % CLOCK_EVERY == 0:
+                self._publish("clock", tick, {"rate": self.settings.rate, "every": CLOCK_EVERY})
+            self._step(tick, self.lockstep.take())
             tick = self.core.next_step_tick(tick)
-        end = time.monotonic() + DRAIN_S
-        while time.monotonic() < end and not self.stopping:
-            self._pump(0.05)
+        self._linger()
 
     def _run_realtime(self) -> None:
         tick = self.core.first_tick()
         while not self.stopping and not self._past_end(tick):
-            self._pump(0.05)
-            while tick <= self._clock_tick and not self._past_end(tick) and not self.stopping:
-                self._step(tick, self._take(None))
-                tick = self.core.next_step_tick(tick)
+            now = self._clock.now(time.monotonic())
+            if tick > now:
+                wait = self._clock.wall_of(tick) - time.monotonic() if tick <= now + self._clock.every else 0.05
+                self._pump(min(max(wait, 0.0), 0.05))
+                continue
+            due = max(tick, self._latest_due(min(now, self.settings.ticks) if self.settings.ticks else now))
+            self.counters.skipped += (due - tick) // self.core.params.period
+            self._pump(0)
+            self._step(due, self.lockstep.take())
+            tick = self.core.next_step_tick(due)
 
     # ----- health ----------------------------------------------------------------
     def _publish_health(self) -> None:
         self._next_health = time.monotonic() + HEALTH_PERIOD_S
         c = self.counters
-        newest = max(self._newest, self._clock_tick)
+        newest = max(self._newest, self._clock.now(time.monotonic()))
         body = {
             "pacing": self.settings.pacing,
             "tick": self._last_tick,
@@ -412,9 +397,21 @@ class Shell:
             "msgs_out": c.msgs_out,
             "invalid": c.invalid,
             "dropped": self.inbox.dropped,
-            "tick_lag": max(newest - self._last_tick, 0) if newest >= 0 else 0,
+            "tick_lag": self._lag(newest),
+            "skipped": c.skipped,
             "wait_ms": round(c.wait_s * 1000.0, 3),
         }
         c.wait_s = 0.0
         with contextlib.suppress(Exception):  # the session may already be closing
             self._publish("health", max(self._last_tick, 0), body)
+
+    def _latest_due(self, tick: int) -> int:
+        """The module's latest scheduled tick at or before `tick`."""
+        period, phase = self.core.params.period, self.core.params.phase
+        return tick - (tick - phase) % period
+
+    def _lag(self, newest: int) -> int:
+        """How many ticks the last step is behind the newest scheduled tick the module has seen come."""
+        if newest < 0 or self._last_tick < 0:
+            return 0
+        return max(0, self._latest_due(newest) - self._last_tick)

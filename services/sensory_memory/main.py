@@ -1,6 +1,6 @@
 """sensory_memory: LIDA's Sensory Memory as a process: feature detectors on sensor frames, and the dorsal stream."""
 
-from services.runtime import run
+from services.runtime.service import run
 
 from .core import SensoryMemoryCore
 

@@ -1,6 +1,6 @@
 """sms: the Sensory Motor System as a process: selected behavior in, motor commands out."""
 
-from services.runtime import run
+from services.runtime.service import run
 
 from .core import SmsCore
 

@@ -1,6 +1,6 @@
 """workspace: LIDA's Workspace as a process: the Current Situational Model and its structure-building codelets."""
 
-from services.runtime import run
+from services.runtime.service import run
 
 from .core import WorkspaceCore
 

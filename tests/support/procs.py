@@ -44,7 +44,7 @@ def mind_env(port_base: int, **extra: str) -> dict[str, str]:
 def start_module(name: str, target: str, env: dict[str, str], log: Path) -> subprocess.Popen:
     """Start `target` ("pkg.mod:Class" core) as module `name`, logging to `log`."""
     module, _, cls = target.partition(":")
-    code = f"from services.runtime import run; from {module} import {cls}; run({name!r}, {cls})"
+    code = f"from services.runtime.service import run; from {module} import {cls}; run({name!r}, {cls})"
     out = open(log, "wb")  # noqa: SIM115 - closed with the process
     return subprocess.Popen([sys.executable, "-c", code], env=env, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
 

@@ -17,10 +17,9 @@ from typing import Any
 
 import msgpack
 
-from services.runtime.core import Core
+from services.runtime.core import Core, module_seed
 from services.runtime.declarations import build
 from services.runtime.envelope import Message
-from services.runtime.core import module_seed
 from services.runtime.wiring import Wiring
 from services.runtime.wiring import load as load_wiring
 

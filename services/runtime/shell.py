@@ -20,6 +20,7 @@ Pacings:
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import signal
 import threading
@@ -321,19 +322,17 @@ class Shell:
                 if self.is_clock:
                     self._wait_for_end()
                 return
-            ready = self.lockstep.ready
-            if not ready(tick):
-                stalled = tick
-
-                def say() -> None:
-                    waiting = ", ".join(self.lockstep.waiting(stalled)) or "nothing"
-                    self.log.warning("%s: tick %d still waiting for %s", self.name, stalled, waiting)
-
-                if not self._wait(lambda: ready(stalled), say):
-                    return
+            ready = functools.partial(self.lockstep.ready, tick)
+            if not ready() and not self._wait(ready, functools.partial(self._on_stall, tick)):
+                return
             self._step(tick, self.lockstep.take(tick))
             self._promise(self.core.next_output_tick(tick) - 1)
             tick = self.core.next_step_tick(tick)
+
+    def _on_stall(self, tick: int) -> None:
+        """Lockstep waited long: say for what, so a hung mind explains itself."""
+        waiting = ", ".join(self.lockstep.waiting(tick)) or "nothing"
+        self.log.warning("%s: tick %d still waiting for %s", self.name, tick, waiting)
 
     def _wait_for_end(self) -> None:
         """The clock module ends the run: first let every module finish its last tick."""

@@ -181,12 +181,3 @@ class SimCore(Core):
         """The next tick after ``tick`` at which ``step`` may return anything."""
         period = self.params.sensing_period
         return (tick // period + 1) * period
-
-    def save(self) -> dict[str, Any]:
-        """The simulator has no long-term memory: nothing to save."""
-        return {}
-
-    def load(self, state: dict[str, Any]) -> None:
-        """Accept the (empty) state ``save`` produced."""
-        if state:
-            raise ValueError(f"SimCore keeps no long-term state, got keys {sorted(state)}")

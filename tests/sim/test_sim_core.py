@@ -195,14 +195,6 @@ def test_params_validation_names_the_field() -> None:
     assert CHAPTER5_JOINT_NOISE.noise_std == pytest.approx(math.radians(0.1))
 
 
-def test_save_load_is_empty() -> None:
-    core = SimCore(SimParams(), seed=0)
-    assert core.save() == {}
-    core.load({})
-    with pytest.raises(ValueError):
-        core.load({"anything": 1})
-
-
 def test_geometry_published_for_sms() -> None:
     geo = SimCore(SimParams(), seed=0).geometry
     assert json.loads(json.dumps(geo)) == geo

@@ -40,6 +40,8 @@ OBJECT_GEOM = "object_geom"
 VISION_RANGE = 1.0
 #: How far (m) the object must rise above its rest height to count as lifted.
 LIFT_THRESHOLD = 0.001
+#: What the other geom of a contact with the object is (``GripWorld._object_contacts``).
+_ARM, _FINGER, _OUTSIDE = 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,17 @@ def _vec(a: Iterable[float]) -> list[float]:
     return [float(x) for x in a]
 
 
+def _in_range(value: float, cutoff: float) -> float:
+    """A rangefinder's reading, or -1 for "nothing in range".
+
+    MuJoCo clamps a cutoff rangefinder's -1 to -cutoff and far hits to
+    +cutoff; both mean the beam saw nothing within its range.
+    """
+    if value < 0.0 or (cutoff > 0.0 and value >= cutoff):
+        return -1.0
+    return value
+
+
 class GripWorld:
     """One MuJoCo world with the arm, driven by named motor commands.
 
@@ -158,6 +171,27 @@ class GripWorld:
         base_root = int(m.body_rootid[m.body("base").id])
         self._arm_geoms = {g for g in range(m.ngeom) if int(m.body_rootid[m.geom_bodyid[g]]) == base_root}
         self._finger_geoms = {m.geom("finger_left_geom").id, m.geom("finger_right_geom").id}
+        # Per geom: its body, and what a contact of the object with it means.
+        self._geom_body: list[int] = [int(b) for b in m.geom_bodyid]
+        self._geom_kind: list[int] = [
+            _FINGER if g in self._finger_geoms else _ARM if g in self._arm_geoms else _OUTSIDE for g in range(m.ngeom)
+        ]
+        # Addresses and ids the readings use, looked up once (names never change after compiling).
+        sensor_adr = {name: part.start for name, part in self._sensor_slices.items()}
+        self._joint_adr = tuple((j, sensor_adr[f"pos_{j}"]) for j in ARM_JOINTS)
+        self._finger_adr = (sensor_adr["finger_left"], sensor_adr["finger_right"])
+        self._finger_qadr = tuple(self._qadr[j] for j in FINGER_JOINTS)
+        self._wrist_slice = self._sensor_slices["wrist_force"]
+        self._touch_adr = (sensor_adr["touch_left"], sensor_adr["touch_right"])
+        self._beam_adr, self._beam_cutoff = sensor_adr["beam"], self._cutoff["beam"]
+        self._ir_adr = tuple((ir, sensor_adr[f"ir_{ir}"], self._cutoff[f"ir_{ir}"]) for ir in ("upper", "lower"))
+        self._beam_inset = float(m.site("beam").pos[1])
+        self._tip_sites = (m.site("tip_left").id, m.site("tip_right").id)
+        self._grip_site = m.site("grip_center").id
+        self._joint3_id = m.joint("joint3").id
+        object_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_GEOM)
+        size = m.geom_size[object_geom]
+        self._object_size = (float(2 * size[1]), float(2 * size[2])) if object_geom >= 0 else None
         self.geometry = self._read_geometry()
         self._object_rest_z = 0.0
         self._stale = False
@@ -278,45 +312,31 @@ class GripWorld:
         return float(self.data.time)
 
     # ---------------------------------------------------------------- reading
-    def _sensor(self, name: str) -> np.ndarray:
-        self._refresh()
-        return self.data.sensordata[self._sensor_slices[name]]
-
-    def _range(self, name: str) -> float:
-        """Rangefinder reading with -1 for "nothing in range".
-
-        MuJoCo clamps a cutoff rangefinder's -1 to -cutoff and far hits to
-        +cutoff; both mean the IR beam saw nothing within its range.
-        """
-        value = float(self._sensor(name)[0])
-        cutoff = self._cutoff[name]
-        if value < 0.0 or (cutoff > 0.0 and value >= cutoff):
-            return -1.0
-        return value
-
-    def _beam(self) -> float:
-        """The beam's reading from the left inner face (its site sits inset in the finger)."""
-        value = self._range("beam")
-        return value if value < 0.0 else max(value - float(self.model.site("beam").pos[1]), 0.0)
-
     def aperture(self) -> float:
         """Distance between the inner finger faces (m)."""
-        return float(sum(self.data.qpos[self._qadr[j]] for j in FINGER_JOINTS))
+        qpos = self.data.qpos
+        return float(sum(qpos[a] for a in self._finger_qadr))
 
     def sensors(self) -> dict[str, Any]:
         """The Table 2 sensors as plain JSON-like values.
 
         wrist_force is in the wrist site frame, which equals the world frame
         when the hand points straight down (at rest it reads about +m*g on z,
-        the weight of the last segment).
+        the weight of the last segment).  Read from one copy of the sensor data,
+        at addresses looked up when the world was built.
         """
+        self._refresh()
+        sd: list[float] = self.data.sensordata.tolist()
+        left, right = self._finger_adr
+        touch_left, touch_right = self._touch_adr
+        beam = _in_range(sd[self._beam_adr], self._beam_cutoff)
         return {
-            "joints": {j: float(self._sensor(f"pos_{j}")[0]) for j in ARM_JOINTS},
-            "aperture": float(self._sensor("finger_left")[0] + self._sensor("finger_right")[0]),
-            "wrist_force": _vec(self._sensor("wrist_force")),
-            "touch": {"left": float(self._sensor("touch_left")[0]), "right": float(self._sensor("touch_right")[0])},
-            "beam": self._beam(),
-            "ir": {"upper": self._range("ir_upper"), "lower": self._range("ir_lower")},
+            "joints": {j: sd[adr] for j, adr in self._joint_adr},
+            "aperture": sd[left] + sd[right],
+            "wrist_force": sd[self._wrist_slice],
+            "touch": {"left": sd[touch_left], "right": sd[touch_right]},
+            "beam": beam if beam < 0.0 else max(beam - self._beam_inset, 0.0),
+            "ir": {name: _in_range(sd[adr], cutoff) for name, adr, cutoff in self._ir_adr},
             "vision": {"objects": self._seen_objects()},
         }
 
@@ -328,28 +348,31 @@ class GripWorld:
         """
         if self._object_id is None:
             return []
-        m, d = self.model, self.data
-        geom = m.geom(OBJECT_GEOM)
-        hand = d.site_xpos[m.site("grip_center").id]
+        d = self.data
+        if self._object_size is None:  # an object body without the object geom
+            self.model.geom(OBJECT_GEOM)  # raises KeyError naming it
+        hand = d.site_xpos[self._grip_site]
         centre = d.xpos[self._object_id]
-        if float(np.linalg.norm(centre[:2] - hand[:2])) > VISION_RANGE:
+        offset = centre[:2] - hand[:2]
+        if math.sqrt(offset.dot(offset)) > VISION_RANGE:  # np.linalg.norm's own computation
             return []
+        width, height = self._object_size  # type: ignore[misc]
         return [{
             "id": "object",
-            "width": float(2 * geom.size[1]),
-            "height": float(2 * geom.size[2]),
+            "width": width,
+            "height": height,
             "distance": float(centre[0] - hand[0]),
         }]
 
     def truth(self) -> dict[str, Any]:
         """Ground truth for experiments (never seen by the agent)."""
         self._refresh()
-        m, d = self.model, self.data
-        tips = [_vec(d.site_xpos[m.site(s).id]) for s in ("tip_left", "tip_right")]
+        d = self.data
+        site_xpos = d.site_xpos
         out: dict[str, Any] = {
-            "tips": tips,
-            "hand": _vec(d.site_xpos[m.site("grip_center").id]),
-            "joint3": _vec(d.xanchor[m.joint("joint3").id]),
+            "tips": [site_xpos[s].tolist() for s in self._tip_sites],
+            "hand": site_xpos[self._grip_site].tolist(),
+            "joint3": d.xanchor[self._joint3_id].tolist(),
             "aperture": self.aperture(),
             "object": None,
             "object_rise": 0.0,
@@ -358,11 +381,11 @@ class GripWorld:
         }
         if self._object_id is None:
             return out
-        pos = d.xpos[self._object_id]
-        rise = float(pos[2]) - self._object_rest_z
+        pos = d.xpos[self._object_id].tolist()
+        rise = pos[2] - self._object_rest_z
         supported, fingers = self._object_contacts()
         out.update(
-            object=_vec(pos),
+            object=pos,
             object_rise=rise,
             object_held=len(fingers) == 2,
             object_lifted=(not supported) and rise > LIFT_THRESHOLD,
@@ -370,18 +393,27 @@ class GripWorld:
         return out
 
     def _object_contacts(self) -> tuple[bool, set[int]]:
-        """(touches anything outside the arm, finger geoms it touches)."""
-        m, d = self.model, self.data
+        """(touches anything outside the arm, finger geoms it touches).
+
+        The active contacts' geom pairs come out as one array (``contact.geom``);
+        a contact counts when either geom belongs to the object, and then by the kind
+        of the other geom: a finger, another part of the arm, or anything else (which
+        supports it).  Plain lists: on a handful of contacts they beat numpy's calls.
+        """
+        obj = self._object_id
+        body, kind = self._geom_body, self._geom_kind
         supported = False
         fingers: set[int] = set()
-        for c in d.contact[: d.ncon]:
-            g1, g2 = int(c.geom1), int(c.geom2)
-            b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
-            if self._object_id not in (b1, b2):
+        for g1, g2 in self.data.contact.geom.tolist():
+            if body[g1] == obj:
+                other = g2
+            elif body[g2] == obj:
+                other = g1
+            else:
                 continue
-            other = g2 if b1 == self._object_id else g1
-            if other in self._finger_geoms:
+            what = kind[other] if other >= 0 else _OUTSIDE
+            if what == _FINGER:
                 fingers.add(other)
-            elif other not in self._arm_geoms:
+            elif what == _OUTSIDE:
                 supported = True
         return supported, fingers

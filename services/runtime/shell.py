@@ -110,9 +110,9 @@ class Shell:
         self._logged: set[tuple[str, str]] = set()
         self._seq: dict[str, int] = {}
         self._data = {settings.key(i.module, i.channel): (i.module, i.channel, i.schema) for i in self.wiring.inputs}
-        watched = self.mind.names if self.is_clock else self.wiring.producers
-        self._watermarks = {settings.key(m, "watermark"): m for m in watched}
-        self._finals: set[str] = set()
+        self._watermarks = {settings.key(m, "watermark"): m for m in self.wiring.producers}
+        self._done: set[str] = set()
+        self._done_token: Any = None
         self._clock_key = settings.key(self.mind.clock, "clock")
         self._clock = Clock()
         self._newest = -1
@@ -179,7 +179,8 @@ class Shell:
         self._next_health = time.monotonic() + HEALTH_PERIOD_S
 
     def _close(self) -> None:
-        for entity in [self._token, self._alive_sub, *self._subscribers, *self._publishers.values()]:
+        entities = [self._done_token, self._token, self._alive_sub, *self._subscribers, *self._publishers.values()]
+        for entity in [e for e in entities if e is not None]:
             with contextlib.suppress(Exception):  # closing anyway; nothing to save
                 entity.undeclare()
         self.session.close()
@@ -241,8 +242,6 @@ class Shell:
                 body = message.body
                 module = self._watermarks[key]
                 self.lockstep.promise(module, body["through"], body["seqs"], body["final"])
-                if body["final"]:
-                    self._finals.add(module)
         elif key == self._clock_key:
             message = self._valid(key, payload, "clock")
             if message is not None and message.tick > self._clock.tick:
@@ -321,6 +320,9 @@ class Shell:
                 self._promise(self.settings.ticks, final=True)
                 if self.is_clock:
                     self._wait_for_end()
+                else:
+                    done = f"{self.settings.prefix}/done/{self.name}"
+                    self._done_token = self.session.liveliness().declare_token(done)
                 return
             ready = functools.partial(self.lockstep.ready, tick)
             if not ready() and not self._wait(ready, functools.partial(self._on_stall, tick)):
@@ -334,18 +336,31 @@ class Shell:
         waiting = ", ".join(self.lockstep.waiting(tick)) or "nothing"
         self.log.warning("%s: tick %d still waiting for %s", self.name, tick, waiting)
 
+    def _on_done(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self._done.add(str(sample.key_expr).rsplit("/", 1)[-1])
+        self.inbox.wake()
+
     def _wait_for_end(self) -> None:
-        """The clock module ends the run: first let every module finish its last tick."""
+        """The clock module ends the run: first let every module finish its last tick.
+
+        A module that has stepped its last tick holds the token lida/<agent>/done/<module>;
+        the clock asks for them (with history) only now, so no watermark of the run is its concern.
+        """
         deadline = time.monotonic() + END_WAIT_S
         others = [m for m in self.mind.names if m != self.name]
+        done_sub = self.session.liveliness().declare_subscriber(
+            f"{self.settings.prefix}/done/*", self._on_done, history=True
+        )
 
         def done() -> bool:
-            return all(m in self._finals for m in others) or time.monotonic() > deadline
+            return all(m in self._done for m in others) or time.monotonic() > deadline
 
         self._wait(done)
-        late = [m for m in others if m not in self._finals]
+        done_sub.undeclare()
+        late = [m for m in others if m not in self._done]
         if late:
-            self.log.warning("%s: ending without final watermarks from %s", self.name, ", ".join(late))
+            self.log.warning("%s: ending before %s stepped their last tick", self.name, ", ".join(late))
         self._linger()
 
     def _linger(self) -> None:

@@ -81,6 +81,22 @@ class SensorSuite:
         return max(getattr(self, f.name).delay_ticks for f in fields(self))
 
 
+def _copy(value: Any) -> Any:
+    """A copy of a JSON-like reading (dicts and lists of numbers, strings, booleans).
+
+    What ``copy.deepcopy`` gives for such values, without its memo and dispatch;
+    anything else falls back to deepcopy.
+    """
+    kind = type(value)
+    if kind is float or kind is int or kind is str or kind is bool or value is None:
+        return value
+    if kind is dict:
+        return {k: _copy(v) for k, v in value.items()}
+    if kind is list:
+        return [_copy(v) for v in value]
+    return copy.deepcopy(value)
+
+
 class SensorPipeline:
     """Turns exact per-tick readings into what the agent senses.
 
@@ -95,29 +111,39 @@ class SensorPipeline:
         self.suite = suite
         self._rng = rng
         self._buffers = {g: deque(maxlen=suite.spec(g).delay_ticks + 1) for g in GROUPS}
+        # The suite is frozen: what it asks for is fixed from here on.
+        self._needs_every_tick = suite.max_delay() > 0
+        self._noise = tuple((g, self._buffers[g], suite.spec(g).noise_std) for g in GROUPS)
 
     @property
     def needs_every_tick(self) -> bool:
         """True when delays require a reading from every physics step."""
-        return self.suite.max_delay() > 0
+        return self._needs_every_tick
 
     def observe(self, reading: dict[str, Any]) -> None:
-        """Record the exact reading of the tick just simulated."""
-        for g in GROUPS:
-            self._buffers[g].append(copy.deepcopy(reading[g]))
+        """Record the exact reading of the tick just simulated.
+
+        The pipeline keeps the reading's values (``emit`` hands out copies):
+        pass a fresh reading, as ``GripWorld.sensors()`` builds one per call,
+        and do not change it afterwards.
+        """
+        for g, buffer, _ in self._noise:
+            buffer.append(reading[g])
 
     def emit(self) -> dict[str, Any]:
         """The delayed, noisy frame for the most recently observed tick.
 
         With fewer ticks observed than a delay, the oldest reading stands in
         (the sensor reports its first value until its latency has elapsed).
+        The frame shares nothing mutable with the buffers: exact groups are
+        copied, noisy ones are built anew by adding the noise.
         """
         if not self._buffers[GROUPS[0]]:
             raise RuntimeError("emit() before any observe()")
         frame: dict[str, Any] = {}
-        for g in GROUPS:
-            value = copy.deepcopy(self._buffers[g][0])
-            frame[g] = self._noisy(g, value, self.suite.spec(g).noise_std)
+        for g, buffer, std in self._noise:
+            value = buffer[0]
+            frame[g] = _copy(value) if std == 0.0 else self._noisy(g, value, std)
         return frame
 
     def _noisy(self, group: str, value: Any, std: float) -> Any:

@@ -192,6 +192,9 @@ class GripWorld:
         object_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_GEOM)
         size = m.geom_size[object_geom]
         self._object_size = (float(2 * size[1]), float(2 * size[2])) if object_geom >= 0 else None
+        self._opt = m.opt
+        self._read_flags = int(m.opt.disableflags)
+        self._step_flags = self._read_flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         self.geometry = self._read_geometry()
         self._object_rest_z = 0.0
         self._stale = False
@@ -291,8 +294,16 @@ class GripWorld:
             self.data.ctrl[self._motor_ids[name]] = value
 
     def step(self) -> None:
-        """Advance one physics step (one tick)."""
+        """Advance one physics step (one tick).
+
+        Sensors are off during the step: what mj_step computes of them describes
+        the state before its integration and is never read (``_refresh`` computes
+        the readings after it), and they feed nothing back into the physics.
+        """
+        opt = self._opt
+        opt.disableflags = self._step_flags
         mujoco.mj_step(self.model, self.data)
+        opt.disableflags = self._read_flags
         self._stale = True
 
     def _refresh(self) -> None:

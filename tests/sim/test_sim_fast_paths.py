@@ -177,3 +177,57 @@ def test_contact_scan_with_the_object_taken_away_and_put_back() -> None:
         world.truth()
         assert world._object_contacts() == reference_contacts(world)
     assert world._object_contacts()[0]  # back on the floor
+
+
+def test_stepping_with_sensors_off_changes_no_state_and_no_reading() -> None:
+    """GripWorld.step disables sensors inside mj_step; a plain mj_step world must agree to the bit."""
+    import mujoco
+
+    fast, plain = (SimCore(SimParams(), seed=1) for _ in range(2))
+    flags = int(fast.world.model.opt.disableflags)
+
+    def plain_step() -> None:
+        mujoco.mj_step(plain.world.model, plain.world.data)
+        plain.world._stale = True
+
+    plain.world.step = plain_step  # type: ignore[method-assign]
+    script = grip_script(fast)
+    pending: list[Any] = []
+    for tick in range(2000):
+        a, b = fast.step(tick, {"motor": pending}), plain.step(tick, {"motor": pending})
+        assert same(a, b), f"tick {tick}"
+        for name in ("qpos", "qvel", "act", "qacc_warmstart"):
+            assert getattr(fast.world.data, name).tobytes() == getattr(plain.world.data, name).tobytes()
+        msg = next(script, None) if a else None
+        pending = [msg] if msg is not None else []
+    assert int(fast.world.model.opt.disableflags) == flags  # restored after every step
+
+
+def test_pipeline_frames_share_nothing_with_its_buffers() -> None:
+    from sim.sensors import SensorPipeline, SensorSpec, SensorSuite
+
+    world = GripWorld(WORLDS_DIR / "grip.xml")
+    suites = [SensorSuite(), SensorSuite(vision=SensorSpec(delay_ticks=3), joints=SensorSpec(noise_std=0.01))]
+    for suite in suites:
+        pipe = SensorPipeline(suite, np.random.default_rng(0))
+        reading = world.sensors()
+        pipe.observe(reading)
+        first = pipe.emit()
+        assert same(first["vision"], reading["vision"]) and first["vision"] is not reading["vision"]
+        first["vision"]["objects"].clear()
+        first["touch"]["left"] = 99.0
+        again = pipe.emit()
+        assert same(again["vision"], reading["vision"]) and again["touch"] == reading["touch"]
+
+
+def test_copy_of_a_reading_equals_deepcopy() -> None:
+    import copy
+
+    from sim.sensors import _copy
+
+    reading = GripWorld(WORLDS_DIR / "grip.xml").sensors()
+    reading["extra"] = [None, True, 3, "s", (1.0, [2.0]), np.float64(-0.0)]
+    copied = _copy(reading)
+    assert copied == copy.deepcopy(reading) and copied is not reading
+    assert copied["vision"]["objects"][0] is not reading["vision"]["objects"][0]
+    assert copied["extra"][4][1] is not reading["extra"][4][1]  # anything else goes through deepcopy

@@ -57,15 +57,11 @@ class AttentionCodelet:
             raise ValueError(f"refractory: expected an integer >= 0, got {self.refractory!r}")
 
 
-def _grip_codelets() -> list[AttentionCodelet]:
-    return [AttentionCodelet("attend_object", ["object"]), AttentionCodelet("attend_stop", ["stop"])]
-
-
 @dataclass(frozen=True)
 class GlobalWorkspaceParams(ModuleParams):
     """The Global Workspace's parameters: codelets, coalition decay, triggers (ticks of 1 ms)."""
 
-    codelets: list[AttentionCodelet] = field(default_factory=_grip_codelets)  # attend_object, attend_stop
+    codelets: list[AttentionCodelet] = field(default_factory=list)  # the attention codelets
     coalition_decay: float = 0.002  # activation a coalition loses per tick (ours: lasts past the delays)
     removal_threshold: float = 0.0  # at or under this a coalition leaves (Framework default)
     aggregate_threshold: float = 0.8  # the aggregate trigger: sum of activations above this (Framework default)
@@ -221,15 +217,3 @@ class GlobalWorkspaceCore(Core):
         self.broadcasts += 1
         self.last_broadcast = tick
         return {"broadcast": [body]}
-
-    # ----- long-term memory ------------------------------------------------------------
-    def save(self) -> dict[str, Any]:
-        """Base-level activations of the attention codelets."""
-        return {"base_activation": dict(self.base)}
-
-    def load(self, state: dict[str, Any]) -> None:
-        """Restore base-level activations of declared codelets (others are ignored)."""
-        for codelet, value in (state.get("base_activation") or {}).items():
-            activation = _activation(value)
-            if codelet in self.base and activation is not None:
-                self.base[codelet] = activation

@@ -121,41 +121,14 @@ class SemanticAttribute:
             raise ValueError(f"value_attribute: expected another name, got {self.value_attribute!r}")
 
 
-def _grip_nodes() -> list[PamNode]:
-    return [
-        PamNode("object"),
-        PamNode("graspable", attributes={"kind": "category"}),
-        PamNode("touching"),
-        PamNode("holding"),
-        PamNode("stop"),
-    ]
-
-
-def _grip_links() -> list[PamLink]:
-    return [PamLink("object", "graspable")]
-
-
-def _grip_bindings() -> list[FeatureBinding]:
-    return [
-        FeatureBinding("object_seen", "object"),
-        FeatureBinding("touching", "touching"),
-        FeatureBinding(["beam_broken", "touching"], "holding"),
-        FeatureBinding("stop", "stop"),
-    ]
-
-
-def _grip_semantics() -> list[SemanticAttribute]:
-    return [SemanticAttribute("object", "size", "object_width", [0.03], ["small", "large"], "width")]
-
-
 @dataclass(frozen=True)
 class PerceptionParams(ModuleParams):
-    """PAM's parameters; the defaults are the grip scenario's nodes."""
+    """PAM's parameters: its nodes, links, feature bindings and semantic attributes, and the Framework's rates."""
 
-    nodes: list[PamNode] = field(default_factory=_grip_nodes)  # object, graspable, touching, holding, stop
-    links: list[PamLink] = field(default_factory=_grip_links)  # object -> graspable
-    bindings: list[FeatureBinding] = field(default_factory=_grip_bindings)  # features exciting the nodes
-    semantics: list[SemanticAttribute] = field(default_factory=_grip_semantics)  # object.size from object_width
+    nodes: list[PamNode] = field(default_factory=list)  # PAM's nodes
+    links: list[PamLink] = field(default_factory=list)  # links from child nodes to their parents
+    bindings: list[FeatureBinding] = field(default_factory=list)  # features exciting the nodes
+    semantics: list[SemanticAttribute] = field(default_factory=list)  # categories of sensed quantities on nodes
     percept_threshold: float = 0.7  # total activation a node needs to join the percept (Framework default)
     upscale: float = 0.6  # share of a node's total activation passed to its parents (Framework default)
     propagation_threshold: float = 0.05  # total activation a node needs to pass any on (Framework default)
@@ -275,17 +248,6 @@ class PerceptionCore(Core):
                 self.receive(features)
         percept = self.percept()
         return {"percept": [percept]} if percept["nodes"] else {}
-
-    # ----- long-term memory ---------------------------------------------------------
-    def save(self) -> dict[str, Any]:
-        """Base-level activations of the nodes."""
-        return {"base_activation": dict(self.base)}
-
-    def load(self, state: dict[str, Any]) -> None:
-        """Restore base-level activations of declared nodes (others are ignored)."""
-        for node, value in (state.get("base_activation") or {}).items():
-            if node in self.base and _finite(value):
-                self.base[node] = min(1.0, max(0.0, float(value)))
 
 
 def _finite(value: Any) -> bool:

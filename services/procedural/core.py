@@ -76,18 +76,11 @@ class Scheme:
                 raise ValueError(f'bindings.{variable}: expected "node_id.attribute", got {path!r}')
 
 
-def _grip_schemes() -> list[Scheme]:
-    return [
-        Scheme("grip", ["object"], "grip", ["holding"], 0.2, {"object": "object.id", "size": "object.size"}),
-        Scheme("stop", ["stop"], "stop", [], 0.2),
-    ]
-
-
 @dataclass(frozen=True)
 class ProceduralParams(ModuleParams):
     """Procedural Memory's and Action Selection's parameters (ticks of 1 ms)."""
 
-    schemes: list[Scheme] = field(default_factory=_grip_schemes)  # grip and stop
+    schemes: list[Scheme] = field(default_factory=list)  # the schemes of Procedural Memory
     selection_threshold: float = 0.1  # scheme activation needed to instantiate it (Framework default)
     behavior_decay: float = 0.005  # activation a waiting behavior loses per tick (ours)
     removal_threshold: float = 0.1  # at or under this a waiting behavior is dropped (Framework default)
@@ -330,15 +323,3 @@ class ProceduralCore(Core):
         chosen, activation = choice
         self.behaviors.remove(chosen)
         return {"behavior": [chosen.body(min(1.0, max(0.0, activation)))]}
-
-    # ----- long-term memory -----------------------------------------------------------
-    def save(self) -> dict[str, Any]:
-        """Base-level activations of the schemes."""
-        return {"base_activation": dict(self.base)}
-
-    def load(self, state: dict[str, Any]) -> None:
-        """Restore base-level activations of declared schemes (others are ignored)."""
-        for scheme, value in (state.get("base_activation") or {}).items():
-            activation = _activation(value)
-            if scheme in self.base and activation is not None:
-                self.base[scheme] = activation

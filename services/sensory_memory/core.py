@@ -72,26 +72,11 @@ class Detector:
                 raise ValueError(f"thresholds: expected finite numbers, got {threshold!r}")
 
 
-def _grip_detectors() -> list[Detector]:
-    return [
-        Detector("object_seen", "vision.count", "gt", [0.0]),
-        Detector("object_width", "vision.nearest.width", "value"),
-        Detector("object_ahead", "ir.*", "between", [0.0, 0.15]),
-        Detector("touching", "touch.*", "gt", [0.1]),
-        # The wrist sensor reads about 3.3 N at rest (the weight of arm3 and the hand), so a bump is well above it.
-        # 30 N: the arm's own 0.04 rad steps load the wrist with 10-17 N; pushing into a surface gives 45-100 N.
-        Detector("wrist_bump", "wrist_force", "gt", [30.0]),
-        # The beam across the grippers reads about the aperture when nothing is between them.
-        Detector("beam_broken", "beam", "between", [0.0, "aperture - 0.003"]),
-        Detector("stop", "stimuli:stop", "present"),
-    ]
-
-
 @dataclass(frozen=True)
 class SensoryMemoryParams(ModuleParams):
     """Sensory Memory's parameters: only its detectors (it steps every tick by default)."""
 
-    detectors: list[Detector] = field(default_factory=_grip_detectors)  # default: the grip detectors above
+    detectors: list[Detector] = field(default_factory=list)  # the feature detectors, one feature each
 
     def check(self) -> None:
         """Detector names must be unique (they key the features map)."""

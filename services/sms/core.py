@@ -4,8 +4,8 @@ The SMS's processes, each switchable by its parameters so that experiment condit
 configurations:
 
 - *MPT selection*: the selected behavior's action names a motor plan template, kept in
-  Sensory Motor Memory (``memory.py``; the network files of ``networks/`` are loaded and
-  stored there at start-up);
+  Sensory Motor Memory (``memory.py``; the declared network files, found in ``networks/``,
+  are stored there at start-up, and every template stored there is used);
 - *specification* before execution binds the template's command values (the grip
   aperture, Eq. 10-11; ``specification.py``), turning the template into a motor plan; a
   numeric behavior binding named like a template value binds it too (e.g. ``release``);
@@ -16,23 +16,23 @@ configurations:
 - *update* re-binds the aperture during execution;
 - awareness of execution: the plan's expectation codelet reports its check points
   (initial, final, holding, stuck) as coalitions on ``expectation``;
-- a ``stop`` behavior stops the running plan: the arm holds still until a new behavior.
+- a behavior whose action is one of ``stop_actions`` stops the running plan: the arm holds
+  still until a new behavior.
 
-Room for later chapters: ``plans`` may hold several concurrent motor plans (ch. 7; lines
-are arbitrated in the order of the dict), ``efference`` keeps the last commands sent (the
-efference copy an estimator of ch. 5 reads) and ``pose`` is the internal model's estimate.
+``plans`` holds the current motor plan by its template's name (a newly selected template
+replaces it) and ``pose`` is the SMS's estimate of the arm's joints. Sensory Motor Memory is
+the file ``params.memory`` in the store directory the shell gives the core, or in memory when
+it gives none; the core never picks a path itself.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from services.runtime import Core, Inputs, ModuleParams, Outputs
-from services.runtime.paths import ROOT
 
 from .kinematics import MOVES, Arm, Pose, move
 from .memory import SensoryMotorMemory
@@ -50,20 +50,21 @@ VOCABULARY: Vocabulary = {
 
 @dataclass(frozen=True)
 class SmsParams(ModuleParams):
-    """SMS parameters; the body model must match the world's arm (a test checks it)."""
+    """SMS parameters; the body model must match the world's arm (a test checks it).
 
-    period: int = 10  # ticks between motor plan steps (one 0.04 rad move each)
-    phase: int = 2  # one tick after sensory memory's dorsal stream
+    Each step of a motor plan moves the arm one 0.04 rad step, so ``period`` sets the arm's pace.
+    """
+
     arm1: float = 0.155  # m, arm1L of Eq. 2-9
     arm2: float = 0.135  # m, arm2L of Eq. 2-9
     hand: float = 0.2  # m, joint3 to the fingertips
     base: tuple[float, float] = (0.033, 0.22)  # m, x and z of joint1 (for the fingertips' position)
     home: tuple[float, float, float] = (0.2114, 1.9179926535897933, 1.0122)  # rad, the world's home; Eq. 1 holds
     max_aperture: float = 0.0656  # m, the gripper's maximum opening (Fig. 15 a)
-    templates: dict[str, str] = field(default_factory=lambda: {"grip": "grip"})  # behavior action -> MPT name
-    stop_actions: list[str] = field(default_factory=lambda: ["stop"])  # actions that stop the running plan
-    networks: list[str] = field(default_factory=lambda: ["grip.toml"])  # files loaded into SMM (in networks/)
-    memory: str = "var/{agent}/sms.sqlite"  # SMM store (relative to the checkout; "" keeps it in memory)
+    templates: dict[str, str] = field(default_factory=dict)  # behavior action -> MPT name
+    stop_actions: list[str] = field(default_factory=list)  # actions that stop the running plan
+    networks: list[str] = field(default_factory=list)  # network files loaded into SMM (relative: in networks/)
+    memory: str = "sms.sqlite"  # SMM's file name in the store directory the shell gives (none: kept in memory)
     specification: SpecificationParams = SpecificationParams()  # how the aperture is bound before execution
     update: UpdateParams = UpdateParams()  # re-binding the aperture during execution (off by default)
     restart: bool = False  # a behavior for a template whose plan finished (result gone) starts it again
@@ -73,6 +74,8 @@ class SmsParams(ModuleParams):
         super().check()
         if self.arm1 <= 0 or self.arm2 <= 0 or self.hand <= 0:
             raise ValueError(f"arm1: expected positive lengths, got {self.arm1}, {self.arm2}, {self.hand}")
+        if not self.memory or self.memory in (".", "..") or Path(self.memory).name != self.memory:
+            raise ValueError(f"memory: expected a plain file name such as 'sms.sqlite', got {self.memory!r}")
         if abs(sum(self.home) - math.pi) > 1e-6:
             raise ValueError(f"home: expected joint angles with joint1 + joint2 + joint3 = pi, got {self.home!r}")
         for name in ("specification", "update"):
@@ -80,15 +83,6 @@ class SmsParams(ModuleParams):
                 getattr(self, name).check()
             except ValueError as exc:
                 raise ValueError(f"{name}.{exc}") from None
-
-
-def memory_path(template: str, env: dict[str, str] | None = None) -> str:
-    """The store's path: ``{agent}`` is the agent's name (LIDA_AGENT), relative paths are under the checkout."""
-    if not template or template == ":memory:":
-        return ":memory:"
-    env = dict(os.environ) if env is None else env
-    path = Path(template.replace("{agent}", env.get("LIDA_AGENT", "").strip() or "a1"))
-    return str(path if path.is_absolute() else ROOT / path)
 
 
 @dataclass
@@ -113,12 +107,13 @@ class SmsCore(Core):
     Params = SmsParams
     params: SmsParams
 
-    def __init__(self, params: SmsParams, seed: int) -> None:
+    def __init__(self, params: SmsParams, seed: int, store_dir: Path | None = None) -> None:
+        """`store_dir`: where Sensory Motor Memory persists (as ``store_dir / params.memory``); None: in memory."""
         params.check()
         super().__init__(params, seed)
         self.arm = Arm(params.arm1, params.arm2)
         self.home: Pose = tuple(params.home)  # type: ignore[assignment]
-        self.memory = SensoryMotorMemory(memory_path(params.memory))
+        self.memory = SensoryMotorMemory(":memory:" if store_dir is None else Path(store_dir) / params.memory)
         self.networks: dict[str, Network] = {}
         for name in params.networks:
             path = Path(name) if Path(name).is_absolute() else NETWORKS / name
@@ -135,7 +130,6 @@ class SmsCore(Core):
         self.dorsal: dict[str, Any] = {}
         self.width_tick: int | None = None
         self.tick = 0
-        self.efference: list[dict[str, Any]] = []
 
     # ----- the step ----------------------------------------------------------------------
     def step(self, tick: int, inputs: Inputs) -> Outputs:
@@ -221,7 +215,6 @@ class SmsCore(Core):
             plan = ",".join(r.template for r in running)
             module = taken.get("arm") or next(iter(taken.values()))  # the arm's module, else the hand's
             outputs["motor"] = [{"commands": commands, "plan": plan, "module": module, "modules": taken}]
-        self.efference = commands
         return outputs
 
     def _gripper(self, verb: str, args: tuple[float, ...], last: float) -> float:
@@ -244,18 +237,6 @@ class SmsCore(Core):
         d["tip_z"] = p.base[1] + self.arm.height(a1, a3) - p.hand
         d["home_error"] = max(abs(a - h) for a, h in zip((a1, a2, a3), self.home, strict=True))
         return d
-
-    # ----- long-term memory ----------------------------------------------------------------
-    def save(self) -> dict[str, Any]:
-        """Sensory Motor Memory as plain data: the templates' text by name."""
-        return {"templates": {name: text for name, (text, _, _) in self.memory.templates().items()}}
-
-    def load(self, state: dict[str, Any]) -> None:
-        """Store and use the templates of `save` (each is checked before it is stored)."""
-        for name, text in (state.get("templates") or {}).items():
-            network = parse_network(text, f"<saved template {name}>", VOCABULARY)
-            self.memory.put_template(network.name, text, f"<saved template {name}>")
-            self.networks[network.name] = network
 
     def stop(self) -> None:
         self.memory.close()

@@ -1,19 +1,16 @@
 """Sensory Motor Memory: the SMS's long-term memory, in a crash-safe SQLite store.
 
-It holds the motor plan templates (the network files' text, by template name, with a
-version that grows each time a template changes) and has room for what later chapters
-keep there: the memory of errors (ch. 5) and the rewards of each FSM's commands (ch. 6)
-go into ``records`` (kind, key -> JSON) without a new schema.
+It holds the motor plan templates: the network files' text, by template name, with a
+version that grows each time a template changes.
 
 The store is SQLite in WAL mode with full synchronous commits: every write is one
 transaction, so a process killed at any moment leaves the last committed state, and
-other processes (replay, a second run) may read it while it is written. ``":memory:"``
-or an empty path keeps the memory in the process only (tests).
+another process may read it while it is written. ``":memory:"`` or an empty path keeps
+the memory in the process only (the SMS core given no store directory).
 """
 
 from __future__ import annotations
 
-import json
 import sqlite3
 from pathlib import Path
 from typing import Any
@@ -25,17 +22,11 @@ CREATE TABLE IF NOT EXISTS templates (
     source TEXT NOT NULL,
     version INTEGER NOT NULL
 );
-CREATE TABLE IF NOT EXISTS records (
-    kind TEXT NOT NULL,
-    key TEXT NOT NULL,
-    value TEXT NOT NULL,
-    PRIMARY KEY (kind, key)
-);
 """
 
 
 class SensoryMotorMemory:
-    """Templates and records in one SQLite file (WAL); every method commits before it returns."""
+    """The templates in one SQLite file (WAL); every method commits before it returns."""
 
     def __init__(self, path: str | Path = ":memory:") -> None:
         target = str(path) if str(path) else ":memory:"
@@ -74,20 +65,6 @@ class SensoryMotorMemory:
         """Every stored template: name -> (text, source, version), by name."""
         rows = self.db.execute("SELECT name, text, source, version FROM templates ORDER BY name").fetchall()
         return {r[0]: (r[1], r[2], int(r[3])) for r in rows}
-
-    # ----- other long-term records (errors, rewards, ...) --------------------------------
-    def put_record(self, kind: str, key: str, value: Any) -> None:
-        """Store one JSON-able record."""
-        with self._transaction():
-            self.db.execute(
-                "INSERT OR REPLACE INTO records (kind, key, value) VALUES (?, ?, ?)",
-                (kind, key, json.dumps(value, sort_keys=True)),
-            )
-
-    def records(self, kind: str) -> dict[str, Any]:
-        """Every record of one kind: key -> value."""
-        rows = self.db.execute("SELECT key, value FROM records WHERE kind = ? ORDER BY key", (kind,)).fetchall()
-        return {k: json.loads(v) for k, v in rows}
 
     # ----- housekeeping ----------------------------------------------------------------
     def check(self) -> str:

@@ -32,10 +32,6 @@ from typing import Any
 import numpy as np
 
 
-def _sizes() -> dict[str, float]:
-    return {"small": 0.025, "large": 0.04}
-
-
 @dataclass(frozen=True)
 class SpecificationParams:
     """How the specification process binds the grip aperture before execution."""
@@ -49,7 +45,7 @@ class SpecificationParams:
     semantic_analysis: bool = False  # true: the object needs semantic analysis, so the context specifies
     delay_ticks: int = 50  # dorsal object_width older than this many ticks counts as delayed
     approximate_rate: tuple[float, float] = (1.0, 1.1)  # Eq. 11, uniform
-    size_widths: dict[str, float] = field(default_factory=_sizes)  # m, nominal width of a size label
+    size_widths: dict[str, float] = field(default_factory=dict)  # m, nominal width of each size label (PAM's)
     max_aperture: float = 0.0656  # m, apertures are clipped to [0, max_aperture]
 
     def check(self) -> None:

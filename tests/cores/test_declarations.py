@@ -1,7 +1,8 @@
-"""Each core's parameters as a scenario declares them: the grip defaults written out in TOML load back equal."""
+"""Scenario content lives in the declarations: the cores' defaults carry none, and grip.toml has it all."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -9,91 +10,15 @@ import pytest
 from services.global_workspace import GlobalWorkspaceParams
 from services.perception import PerceptionParams
 from services.procedural import ProceduralParams
-from services.runtime.declarations import DeclarationError, section
-from services.sensory_memory import SensoryMemoryParams
+from services.runtime.declarations import DeclarationError, read, section
+from services.runtime.paths import SCENARIOS
+from services.runtime.wiring import wiring
+from services.sensory_memory import SensoryMemoryCore, SensoryMemoryParams
+from services.sms.core import SmsCore
 from services.workspace import WorkspaceParams
+from tests.support.declared import declared
 
-# What scenarios/grip.toml would say to spell out the defaults (leaving the sections out gives the same).
-GRIP = """
-[sensory_memory]
-detectors = [
-  { name = "object_seen", source = "vision.count", op = "gt", thresholds = [0] },
-  { name = "object_width", source = "vision.nearest.width", op = "value" },
-  { name = "object_ahead", source = "ir.*", op = "between", thresholds = [0, 0.15] },
-  { name = "touching", source = "touch.*", op = "gt", thresholds = [0.1] },
-  { name = "wrist_bump", source = "wrist_force", op = "gt", thresholds = [30.0] },
-  { name = "beam_broken", source = "beam", op = "between", thresholds = [0, "aperture - 0.003"] },
-  { name = "stop", source = "stimuli:stop", op = "present" },
-]
-
-[perception]
-percept_threshold = 0.7
-upscale = 0.6
-propagation_threshold = 0.05
-nodes = [
-  { id = "object" },
-  { id = "graspable", attributes = { kind = "category" } },
-  { id = "touching" },
-  { id = "holding" },
-  { id = "stop" },
-]
-links = [{ source = "object", sink = "graspable", weight = 1.0 }]
-bindings = [
-  { feature = "object_seen", node = "object" },
-  { feature = "touching", node = "touching" },
-  { feature = ["beam_broken", "touching"], node = "holding" },
-  { feature = "stop", node = "stop" },
-]
-
-[[perception.semantics]]
-node = "object"
-attribute = "size"
-feature = "object_width"
-bounds = [0.03]
-labels = ["small", "large"]
-value_attribute = "width"
-
-[workspace]
-decay = 0.005
-removal_threshold = 0.05
-queue_length = 20
-codelets = []
-
-[global_workspace]
-coalition_decay = 0.002
-removal_threshold = 0.0
-aggregate_threshold = 0.8
-individual_threshold = 0.5
-delay_no_broadcast = 100
-delay_no_new_coalition = 50
-refractory = 40
-codelets = [
-  { id = "attend_object", looks_for = ["object"], base_activation = 1.0, refractory = 50 },
-  { id = "attend_stop", looks_for = ["stop"], base_activation = 1.0, refractory = 50 },
-]
-
-[procedural]
-selection_threshold = 0.1
-candidate_threshold = 0.8
-threshold_decay = 0.01
-refractory = 80
-behavior_decay = 0.005
-removal_threshold = 0.1
-
-[[procedural.schemes]]
-id = "grip"
-context = ["object"]
-action = "grip"
-result = ["holding"]
-base_activation = 0.2
-bindings = { object = "object.id", size = "object.size" }
-
-[[procedural.schemes]]
-id = "stop"
-context = ["stop"]
-action = "stop"
-base_activation = 0.2
-"""
+from .harness import frame
 
 PARAMS = {
     "sensory_memory": SensoryMemoryParams,
@@ -102,16 +27,94 @@ PARAMS = {
     "global_workspace": GlobalWorkspaceParams,
     "procedural": ProceduralParams,
 }
+MODULES = [m.name for m in wiring().modules.values() if m.core]
 
 
-@pytest.mark.parametrize("module", PARAMS)
-def test_the_written_out_grip_declaration_equals_the_defaults(tmp_path: Path, module: str):
-    path = tmp_path / "grip.toml"
-    path.write_text(GRIP)
-    assert section(path, module, PARAMS[module]) == PARAMS[module]()
+def collections(params: object, where: str) -> dict[str, object]:
+    """Every list- or dict-valued field of a parameter dataclass, nested tables included, by dotted key."""
+    found: dict[str, object] = {}
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if dataclasses.is_dataclass(value):
+            found |= collections(value, f"{where}.{f.name}")
+        elif isinstance(value, (list, dict)):
+            found[f"{where}.{f.name}"] = value
+    return found
+
+
+@pytest.mark.parametrize("module", MODULES)
+def test_no_core_default_carries_scenario_content(module):
+    defaults = wiring()[module].core_class().Params()
+    full = {key: value for key, value in collections(defaults, module).items() if value}
+    assert not full, f"code defaults that are scenario content (declare them in scenarios/): {full}"
+
+
+def test_cores_built_from_their_defaults_know_no_scenario():
+    assert SensoryMemoryCore(SensoryMemoryParams(), 0).features(frame(stimuli=["stop"])) == {}
+    sms = SmsCore(wiring()["sms"].core_class().Params(), 0)
+    assert sms.networks == {} and sms.params.templates == {} and sms.params.specification.size_widths == {}
+    sms.stop()
+
+
+@pytest.mark.parametrize("scenario", ["grip", "stop"])
+@pytest.mark.parametrize("module", MODULES)
+def test_the_shipped_scenarios_declare_every_module(scenario, module):
+    assert isinstance(declared(module, scenario), wiring()[module].core_class().Params)
+
+
+def test_the_grip_declaration_is_what_the_readme_describes():
+    # every module steps every 10 ticks (of 1 ms), one tick after the module it consumes from
+    schedule = {m: (declared(m).period, declared(m).phase) for m in [*PARAMS, "sms"]}
+    assert schedule == {
+        "sensory_memory": (10, 1), "perception": (10, 2), "workspace": (10, 3), "global_workspace": (10, 4),
+        "procedural": (10, 5), "sms": (10, 2),
+    }  # fmt: skip
+    # sensory memory's declared detectors
+    detectors = {d.name for d in declared("sensory_memory").detectors}
+    assert {"object_seen", "object_width", "touching", "wrist_bump", "beam_broken", "stop"} <= detectors
+    # PAM: upscale 0.6, the percept threshold 0.7, linear decay; the object's semantic size from its width
+    pam = declared("perception")
+    assert (pam.upscale, pam.percept_threshold) == (0.6, 0.7)
+    assert {n.id for n in pam.nodes} == {"object", "graspable", "touching", "holding", "stop"}
+    assert all(n.decay > 0 for n in pam.nodes)
+    assert [(s.node, s.attribute, s.labels) for s in pam.semantics] == [("object", "size", ["small", "large"])]
+    # the workspace builds its model from repeated percepts and keeps a conscious contents queue
+    assert declared("workspace").integration_rate > 0 and declared("workspace").queue_length > 0
+    # attention codelets for the object and the stop signal; the triggers with a refractory period
+    gw = declared("global_workspace")
+    assert {c.id: c.looks_for for c in gw.codelets} == {"attend_object": ["object"], "attend_stop": ["stop"]}
+    assert gw.refractory > 0 and gw.individual_threshold < gw.aggregate_threshold
+    # schemes whose context the broadcast matches, binding which object and its semantic size; basic selection
+    procedural = declared("procedural")
+    schemes = {s.id: s for s in procedural.schemes}
+    assert procedural.selection == "basic" and set(schemes) == {"grip", "stop"}
+    assert schemes["grip"].context == ["object"] and schemes["grip"].result == ["holding"]
+    assert {"object": "object.id", "size": "object.size"}.items() <= schemes["grip"].bindings.items()
+    # the SMS: the grip action selects Herbert's controller from Sensory Motor Memory; stop stops it;
+    # Eq. 10 (x 1.2 minus the closed gap) and Eq. 11 (a rate in 1.0-1.1) for each size label PAM gives
+    sms = declared("sms")
+    assert sms.templates == {"grip": "grip"} and sms.networks == ["grip.toml"] and sms.stop_actions == ["stop"]
+    spec = sms.specification
+    assert spec.enabled and spec.magnification == 1.2 and spec.approximate_rate == (1.0, 1.1)
+    assert set(spec.size_widths) == set(pam.semantics[0].labels)
+    core = SmsCore(sms, 0)
+    assert set(core.networks) == set(sms.templates.values())
+    core.stop()
+
+
+def test_stop_extends_grip_and_changes_only_the_world():
+    grip, stop = read(SCENARIOS / "grip.toml"), read(SCENARIOS / "stop.toml")
+    assert {k: v for k, v in stop.items() if k not in ("agent", "sim")} == {
+        k: v for k, v in grip.items() if k not in ("agent", "sim")
+    }
+    assert stop["sim"]["stimuli"][0]["name"] == "stop"
+
+
+def test_leaving_a_section_out_gives_the_defaults(tmp_path: Path):
     empty = tmp_path / "empty.toml"
     empty.write_text("")
-    assert section(empty, module, PARAMS[module]) == PARAMS[module]()
+    for module, cls in PARAMS.items():
+        assert section(empty, module, cls) == cls()
 
 
 @pytest.mark.parametrize(

@@ -129,14 +129,6 @@ def test_no_coalition_no_broadcast_and_an_empty_situation_is_forgotten():
     assert core.situation == {}
 
 
-def test_base_level_activations_are_long_term_memory():
-    core = gw(codelets=[AttentionCodelet("look", ["a"], base_activation=0.4)])
-    assert core.save() == {"base_activation": {"look": 0.4}}
-    core.load({"base_activation": {"look": 0.9, "other": 1.0}})
-    out = core.step(0, {"situation": [situation(0, a=1.0)]})
-    assert out["broadcast"][0]["coalition"]["activation"] == pytest.approx(0.9)
-
-
 numbers = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.integers(-2, 2)
 nodes = st.lists(st.fixed_dictionaries({"id": st.sampled_from("abcd"), "activation": numbers}), max_size=4)
 coalitions = st.fixed_dictionaries({"codelet": st.sampled_from(["x", "y"]), "nodes": nodes, "activation": numbers})

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from services.perception import FeatureBinding, PamLink, PamNode, PerceptionCore, PerceptionParams, SemanticAttribute
+from tests.support.declared import declared
 
 from .harness import message, schema_errors
 
@@ -19,6 +20,12 @@ def features(tick: int, seq: int = 0, **values: float):
 
 def nodes(out) -> dict[str, dict]:
     return {n["id"]: n for n in out["percept"][0]["nodes"]} if out else {}
+
+
+def saturating(core: PerceptionCore, tick: int, **values: float) -> list:
+    """Enough features messages at `tick` to take a node its bindings excite from 0 to 1."""
+    repeats = math.ceil(1.0 / min(b.weight for b in core.p.bindings)) + 1
+    return [features(tick, i, **values) for i in range(repeats)]
 
 
 def simple(**kw) -> PerceptionCore:
@@ -85,34 +92,31 @@ def test_total_is_base_plus_current_capped_at_one():
     assert out == {}
     out = core.step(1, {"features": [features(1, fa=0.9)]})
     assert nodes(out)["a"]["activation"] == 1.0
-    assert core.save() == {"base_activation": {"a": 0.5, "b": 0.0}}
-    core.load({"base_activation": {"a": 0.8, "zz": 1.0}})
-    assert core.total("a") == 1.0 and "zz" not in core.base
 
 
 def test_holding_needs_both_the_beam_and_the_touch():
-    core = PerceptionCore(PerceptionParams(), 0)
-    out = core.step(0, {"features": [features(0, beam_broken=1.0, touching=0.0)]})
+    core = PerceptionCore(declared("perception"), 0)
+    out = core.step(0, {"features": saturating(core, 0, beam_broken=1.0, touching=0.0)})
     assert core.total("holding") == 0.0 and out == {}
-    out = core.step(1, {"features": [features(1, beam_broken=1.0, touching=1.0)]})
+    out = core.step(1, {"features": saturating(core, 1, beam_broken=1.0, touching=1.0)})
     assert set(nodes(out)) == {"holding", "touching"}
 
 
 def test_the_object_gets_a_semantic_size_from_its_width():
-    core = PerceptionCore(PerceptionParams(), 0)
-    out = core.step(0, {"features": [features(0, object_seen=1.0, object_width=0.025)]})
+    core = PerceptionCore(declared("perception"), 0)
+    out = core.step(0, {"features": saturating(core, 0, object_seen=1.0, object_width=0.025)})
     assert nodes(out)["object"] == {"id": "object", "activation": 1.0, "size": "small", "width": 0.025}
-    out = core.step(1, {"features": [features(1, object_seen=1.0, object_width=0.03)]})
+    out = core.step(1, {"features": saturating(core, 1, object_seen=1.0, object_width=0.03)})
     assert nodes(out)["object"]["size"] == "large"  # a value on a boundary takes the upper label
-    out = core.step(2, {"features": [features(2, object_seen=1.0)]})
+    out = core.step(2, {"features": saturating(core, 2, object_seen=1.0)})
     assert nodes(out)["object"]["size"] == "large"  # the last sensed width stays
-    out = core.step(3, {"features": [features(3, object_seen=1.0)]})
+    out = core.step(3, {"features": saturating(core, 3, object_seen=1.0)})
     assert nodes(out)["graspable"] == {"id": "graspable", "activation": 1.0, "kind": "category"}
 
 
 def test_declaration_checks_name_the_bad_key():
     cases = [
-        (dict(links=[PamLink("object", "nowhere")]), "links\\[0\\].sink"),
+        (dict(nodes=[PamNode("object")], links=[PamLink("object", "nowhere")]), "links\\[0\\].sink"),
         (dict(bindings=[FeatureBinding("f", "nowhere")]), "bindings\\[0\\].node"),
         (dict(nodes=[PamNode("a"), PamNode("a")], links=[], bindings=[], semantics=[]), "nodes\\[1\\].id"),
         (dict(percept_threshold=1.5), "percept_threshold"),
@@ -137,7 +141,7 @@ steps = st.lists(
 @settings(max_examples=60, deadline=None)
 @given(steps)
 def test_activations_stay_in_0_1_whatever_the_features(script):
-    core = PerceptionCore(PerceptionParams(), 0)
+    core = PerceptionCore(declared("perception"), 0)
     tick = 0
     for gap, bodies in script:
         tick += gap

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from services.procedural import ProceduralCore, ProceduralParams, Scheme
+from tests.support.declared import declared
 
 from .harness import message, schema_errors
 
@@ -54,8 +55,8 @@ def test_the_selection_threshold_binds():
     assert [b.activation for b in core.behaviors] == [pytest.approx(0.3)]
 
 
-def test_the_grip_behavior_binds_the_object_and_its_size():
-    core = ProceduralCore(ProceduralParams(), 0)
+def test_the_grip_behavior_binds_the_object_its_size_and_width():
+    core = ProceduralCore(declared("procedural"), 0)
     out = core.step(0, {"broadcast": [broadcast(0, node("object", 0.9, size="small", width=0.025))]})
     assert out["behavior"] == [
         {
@@ -64,14 +65,14 @@ def test_the_grip_behavior_binds_the_object_and_its_size():
             "action": "grip",
             "context": ["object"],
             "result": ["holding"],
-            "bindings": {"object": "object", "size": "small"},
+            "bindings": {"object": "object", "size": "small", "width": 0.025},
             "activation": 1.0,
         }
     ]
 
 
 def test_an_unresolvable_binding_is_left_out():
-    core = ProceduralCore(ProceduralParams(), 0)
+    core = ProceduralCore(declared("procedural"), 0)
     out = core.step(0, {"broadcast": [broadcast(0, node("object", 0.9))]})
     assert out["behavior"][0]["bindings"] == {"object": "object"}
 
@@ -194,13 +195,6 @@ def test_bad_declarations_name_their_key():
         ProceduralParams(schemes=[Scheme("s", ["a"], "x"), Scheme("s", ["b"], "y")]).check()
 
 
-def test_base_level_activations_are_long_term_memory():
-    core = ProceduralCore(ProceduralParams(), 0)
-    assert core.save() == {"base_activation": {"grip": 0.2, "stop": 0.2}}
-    core.load({"base_activation": {"grip": 0.7, "nope": 1.0}})
-    assert core.base == {"grip": 0.7, "stop": 0.2}
-
-
 numbers = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.integers(-2, 2)
 attr = st.one_of(st.text(max_size=3), numbers, st.booleans(), st.lists(st.integers(), max_size=2))
 nodes = st.lists(
@@ -216,7 +210,7 @@ script = st.lists(st.tuples(st.integers(0, 100), st.lists(nodes, max_size=2)), m
 @settings(max_examples=60, deadline=None)
 @given(script)
 def test_activations_stay_in_0_1_whatever_is_broadcast(steps):
-    core = ProceduralCore(ProceduralParams(), 0)
+    core = ProceduralCore(declared("procedural"), 0)
     tick = 0
     for gap, contents in steps:
         tick += gap

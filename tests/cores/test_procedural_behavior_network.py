@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from services.procedural import BehaviorNetwork, BehaviorNetworkParams, Module, ProceduralCore, ProceduralParams, Scheme
 from services.runtime.declarations import DeclarationError, section
+from tests.support.declared import declared
 
 from .harness import schema_errors
 from .test_procedural import broadcast, node, run
@@ -37,9 +38,10 @@ def drive(net: BehaviorNetwork, ticks, modules, state_at=lambda t: None, enter=0
 
 
 def core_with(*schemes: Scheme, selection="behavior_network", **kw) -> ProceduralCore:
-    if schemes:
-        kw["schemes"] = list(schemes)
-    params = ProceduralParams(selection=selection, **kw)
+    """These schemes with the defaults, or with none given the grip declaration's procedural memory."""
+    if not schemes:
+        return ProceduralCore(declared("procedural", selection=selection, **kw), 0)
+    params = ProceduralParams(schemes=list(schemes), selection=selection, **kw)
     params.check()
     return ProceduralCore(params, 0)
 
@@ -172,7 +174,7 @@ def test_the_network_is_deterministic():
 
 # ----- through the core --------------------------------------------------------------------
 @pytest.mark.parametrize("selection", ["basic", "behavior_network"])
-def test_with_the_grip_defaults_the_object_leads_to_grip_and_stop_to_stop(selection):
+def test_with_the_grip_declaration_the_object_leads_to_grip_and_stop_to_stop(selection):
     core = core_with(selection=selection)
     chosen = run(
         core, range(200), lambda t: {"broadcast": [broadcast(0, node("object", 0.9, size="small"))]} if t == 0 else {}
@@ -185,7 +187,7 @@ def test_with_the_grip_defaults_the_object_leads_to_grip_and_stop_to_stop(select
     assert [(b["scheme"], b["action"]) for _, b in chosen] == [("stop", "stop")]
 
 
-def test_with_the_grip_defaults_the_network_chooses_81_ticks_after_the_behavior_arrives():
+def test_with_the_grip_declaration_the_network_chooses_81_ticks_after_the_behavior_arrives():
     core = core_with()
     chosen = run(core, range(200), lambda t: {"broadcast": [broadcast(0, node("object", 0.9))]} if t == 0 else {})
     assert [(t, b["id"], b["activation"]) for t, b in chosen] == [(81, "grip-0", pytest.approx(0.2))]

@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
-from pathlib import Path
-
 import pytest
 
-from services.procedural import ProceduralParams
-from services.runtime.declarations import section
 from services.runtime.wiring import wiring
+from tests.support.declared import declared
 
 from .harness import Mind, frame
 
-GRIP = Path(__file__).resolve().parents[2] / "scenarios" / "grip.toml"
 SMALL = [{"id": "box", "width": 0.025, "height": 0.05, "distance": 0.3}]
 
 
@@ -23,11 +18,8 @@ def grip_mind(selection: str) -> Mind:
     for module in wiring().modules.values():
         if module.name in ("sim", "sms") or not module.core:
             continue
-        cls = module.core_class()
-        params = section(GRIP, module.name, cls.Params)
-        if module.name == "procedural":
-            params = dataclasses.replace(params, selection=selection)
-        cores[module.name] = cls(params, seed=0)
+        changes = {"selection": selection} if module.name == "procedural" else {}
+        cores[module.name] = module.core_class()(declared(module.name, **changes), seed=0)
     return Mind(cores)
 
 
@@ -47,7 +39,7 @@ def test_the_grip_declaration_selects_grip_for_the_object_and_stop_for_the_stop_
     # Either selector takes LIDA's 60-110 ms from the broadcast with the grip declaration: basic as its
     # candidate threshold (from 1.0, 0.0035 per tick) falls under the behavior's activation; the network as
     # theta (0.45 x 0.99 per tick) falls under a lone module's pi = 0.2, after 81 ticks, rounded up to a step.
-    period = section(GRIP, "procedural", ProceduralParams).period
+    period = declared("procedural").period
     for stimulus, scheme in ((lambda: frame(vision=SMALL), "grip"), (lambda: frame(stimuli=["stop"]), "stop")):
         recruited, chosen, body = latency(selection, stimulus)
         assert body["scheme"] == scheme

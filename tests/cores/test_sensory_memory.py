@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from services.runtime.declarations import DeclarationError, build
 from services.sensory_memory import Detector, SensoryMemoryCore, SensoryMemoryParams
+from tests.support.declared import declared
 
 from .harness import frame, message, schema_errors
 
@@ -18,7 +19,7 @@ SMALL = [{"id": "box", "width": 0.025, "height": 0.05, "distance": 0.3}]
 
 
 def features(body, detectors=None):
-    params = SensoryMemoryParams() if detectors is None else SensoryMemoryParams(detectors=detectors)
+    params = declared("sensory_memory") if detectors is None else SensoryMemoryParams(detectors=detectors)
     return SensoryMemoryCore(params, 0).features(body)
 
 
@@ -26,7 +27,7 @@ def one(detector: Detector, body) -> float | None:
     return features(body, [detector]).get(detector.name)
 
 
-def test_default_detectors_on_a_quiet_frame():
+def test_the_grip_detectors_on_a_quiet_frame():
     assert features(frame()) == {
         "object_seen": 0.0,
         "object_ahead": 0.0,
@@ -37,7 +38,7 @@ def test_default_detectors_on_a_quiet_frame():
     }
 
 
-def test_default_detectors_see_the_object_the_touch_the_beam_and_the_stop():
+def test_the_grip_detectors_see_the_object_the_touch_the_beam_and_the_stop():
     body = frame(vision=SMALL, stimuli=["stop"], beam=0.025, touch=(0.0, 0.3), ir=(-1.0, 0.1), wrist_force=(0, 0, 40))
     assert features(body) == {
         "object_seen": 1.0,
@@ -90,7 +91,7 @@ def test_missing_or_non_finite_readings_count_as_absent():
 
 
 def test_one_features_and_one_dorsal_message_per_frame():
-    core = SensoryMemoryCore(SensoryMemoryParams(), 0)
+    core = SensoryMemoryCore(declared("sensory_memory"), 0)
     assert core.step(5, {}) == {}
     frames = [message("sensor_frame", frame(), tick=0), message("sensor_frame", frame(vision=SMALL), tick=3, seq=1)]
     out = core.step(5, {"frame": frames})
@@ -151,7 +152,7 @@ frames = st.fixed_dictionaries(
 @settings(max_examples=60, deadline=None)
 @given(st.lists(frames, max_size=4))
 def test_any_frames_give_valid_features_and_dorsal_values(bodies):
-    core = SensoryMemoryCore(SensoryMemoryParams(), 0)
+    core = SensoryMemoryCore(declared("sensory_memory"), 0)
     out = core.step(10, {"frame": [message("sensor_frame", b, tick=i) for i, b in enumerate(bodies)]})
     assert len(out.get("features", [])) == len(bodies) == len(out.get("dorsal", []))
     for body in out.get("features", []):

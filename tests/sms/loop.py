@@ -1,9 +1,9 @@
 """A closed loop in one process: the simulator, sensory memory and the SMS, stepped as lockstep would.
 
 Each core steps at its own schedule (sim every tick, sensory memory at phase 1, the SMS at
-phase 2, all with period 10) and consumes the messages stamped before its tick, so the
-delays are those of the distributed mind: a frame of tick t reaches the SMS at t + 2 and
-its motor commands reach the physics at t + 3.
+phase 2, both with period 10, as scenarios/grip.toml declares them) and consumes the
+messages stamped before its tick, so the delays are those of the distributed mind: a frame
+of tick t reaches the SMS at t + 2 and its motor commands reach the physics at t + 3.
 """
 
 from __future__ import annotations
@@ -13,10 +13,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from services.runtime import Message
-from services.sensory_memory.core import SensoryMemoryCore, SensoryMemoryParams
+from services.sensory_memory.core import SensoryMemoryCore
 from services.sms.core import SmsCore, SmsParams
 from sim.core import SimCore, SimParams
 from sim.world import WORLD_VARIANTS, ObjectOverrides
+from tests.support.declared import declared
 
 GRIP = {
     "id": "b1",
@@ -91,8 +92,8 @@ def run(
 ) -> Trace:
     """Run the loop; `behaviors` maps a tick to a behavior body delivered to the SMS before it."""
     sim = SimCore(SimParams(world=WORLD_VARIANTS[world], objects=objects or ObjectOverrides()), seed=seed)
-    memory = SensoryMemoryCore(SensoryMemoryParams(period=10, phase=1), seed=seed)
-    core = SmsCore(sms or SmsParams(memory=""), seed=seed)
+    memory = SensoryMemoryCore(declared("sensory_memory"), seed=seed)
+    core = SmsCore(sms or declared("sms"), seed=seed)
     trace = Trace(core)
     behaviors = {5: GRIP} if behaviors is None else behaviors
     frames: list[Message] = []

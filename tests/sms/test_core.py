@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -9,11 +10,11 @@ import pytest
 
 from services.runtime.declarations import DeclarationError, build
 from services.sms.core import SmsCore, SmsParams
-from services.sms.specification import SpecificationParams
 from services.sms.subsumption import NetworkError
 from sim.core import SimCore, SimParams
 from tests.cores.harness import message
 from tests.sms.loop import GRIP
+from tests.support.declared import declared
 
 DORSAL = {
     "joint1": 0.2114, "joint2": math.pi - 0.2114 - 1.0122, "joint3": 1.0122, "aperture": 0.004, "wrist_force": 1.0,
@@ -31,14 +32,14 @@ def behavior(action: str = "grip", **fields):
 
 
 def core(**params) -> SmsCore:
-    return SmsCore(SmsParams(memory="", **params), seed=3)
+    return SmsCore(declared("sms", **params), seed=3)
 
 
 def test_params_from_a_declaration():
     table = {
         "period": 10,
         "phase": 2,
-        "memory": "",
+        "memory": "smm.sqlite",
         "specification": {"dorsal_association": False, "approximate_rate": [1.0, 1.05]},
         "update": {"enabled": True, "end": 1.18},
         "templates": {"grip": "grip", "pick": "grip"},
@@ -54,10 +55,12 @@ def test_params_from_a_declaration():
         DeclarationError, match=r"sms\.home: expected joint angles with joint1 \+ joint2 \+ joint3 = pi"
     ):
         build(SmsParams, {"home": [0.1, 0.1, 0.1]}, Path("scenario.toml"), "sms")
+    with pytest.raises(DeclarationError, match=r"sms\.memory: expected a plain file name"):
+        build(SmsParams, {"memory": "var/a1/sms.sqlite"}, Path("scenario.toml"), "sms")
 
 
 def test_the_body_model_matches_the_world():
-    p, sim = SmsParams(), SimCore(SimParams())
+    p, sim = declared("sms"), SimCore(SimParams())
     g = sim.world.geometry
     assert (p.arm1, p.arm2, p.hand) == pytest.approx((g.arm1L, g.arm2L, g.hand_length), abs=1e-6)
     assert p.base == pytest.approx((g.joint1_pos[0], g.joint1_pos[2]), abs=1e-6)
@@ -132,7 +135,7 @@ def test_stop_then_nothing_until_a_new_behavior():
 
 
 def test_the_context_binding_is_used_when_the_skill_is_unfamiliar():
-    sms = core(specification=SpecificationParams(dorsal_association=False))
+    sms = core(specification=dataclasses.replace(declared("sms").specification, dorsal_association=False))
     bindings = {"object": "object", "size": "large", "width": 0.04}
     sms.step(2, {"dorsal": [dorsal(2)], "behavior": [behavior(bindings=bindings)]})
     specified = sms.running().specified
@@ -142,7 +145,8 @@ def test_the_context_binding_is_used_when_the_skill_is_unfamiliar():
 
 def test_the_same_seed_and_inputs_give_the_same_outputs():
     def outputs():
-        sms = SmsCore(SmsParams(memory="", specification=SpecificationParams(dorsal_association=False)), seed=11)
+        specification = dataclasses.replace(declared("sms").specification, dorsal_association=False)
+        sms = SmsCore(declared("sms", specification=specification), seed=11)
         got = [sms.step(2, {"dorsal": [dorsal(2)], "behavior": [behavior()]})]
         got += [sms.step(t, {"dorsal": [dorsal(t, touch_left=0.5 * (t % 3 == 0))]}) for t in range(12, 400, 10)]
         return got
@@ -158,7 +162,6 @@ def test_the_whole_mind_grips_through_the_conscious_path():
     from services.runtime.wiring import wiring
 
     declaration = read(SCENARIOS / "grip.toml")
-    declaration.setdefault("sms", {})["memory"] = ""
     mind = InProcessMind.build(wiring(), declaration, seed=0)
     log = mind.run(2500)
     found = [n["id"] for m in log if m.key.endswith("/sms/expectation") for n in m.body["nodes"]]

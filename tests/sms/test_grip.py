@@ -7,15 +7,15 @@ codelet has found the final situation (or at its tick limit).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
 
 from services.runtime.schemas import registry
-from services.sms.core import SmsParams
-from services.sms.specification import SpecificationParams, UpdateParams
 from tests.cores.harness import schema_errors
 from tests.sms.loop import GRIP, Trace, run
+from tests.support.declared import declared
 
 WIDTH = 0.025
 CONTEXT = {**GRIP, "bindings": {"object": "object", "size": "small", "width": WIDTH}}
@@ -26,7 +26,7 @@ def done(trace: Trace) -> bool:
 
 
 def grip_run(world: str = "default", ticks: int = 3000, **kw) -> Trace:
-    kw.setdefault("sms", SmsParams(memory=""))
+    kw.setdefault("sms", declared("sms"))
     return run(world, ticks=ticks, until=done, **kw)
 
 
@@ -132,8 +132,11 @@ def holding(trace: Trace) -> bool:
     return "holding" in trace.found()
 
 
-def condition(spec: SpecificationParams | None = None, upd: UpdateParams | None = None, seed: int = 0, **kw) -> Trace:
-    p = SmsParams(memory="", specification=spec or SpecificationParams(), update=upd or UpdateParams())
+def condition(spec: dict | None = None, upd: dict | None = None, seed: int = 0, **kw) -> Trace:
+    """The grip declaration's SMS with these specification and update fields changed."""
+    p = declared("sms")
+    specification = dataclasses.replace(p.specification, **(spec or {}))
+    p = declared("sms", specification=specification, update=dataclasses.replace(p.update, **(upd or {})))
     return run("default", sms=p, ticks=2000, behaviors={5: CONTEXT}, seed=seed, until=holding, **kw)
 
 
@@ -151,13 +154,13 @@ def test_dorsal_specification_opens_to_eq10():
 
 
 def test_unmodified_controller_opens_to_the_maximum():
-    t = condition(SpecificationParams(enabled=False))
+    t = condition({"enabled": False})
     assert check_gripped(t) == pytest.approx(0.0656, abs=3e-4)
     assert t.max_aperture_before_hold() == pytest.approx(0.0656, abs=3e-4)
 
 
 def test_context_specification_spreads_over_five_executions():
-    apertures = [check_gripped(condition(SpecificationParams(dorsal_association=False), seed=s)) for s in range(5)]
+    apertures = [check_gripped(condition({"dorsal_association": False}, seed=s)) for s in range(5)]
     assert all(WIDTH * 1.2 - 3e-4 <= a <= WIDTH * 1.1 * 1.2 + 3e-4 for a in apertures)
     assert max(apertures) - min(apertures) > 0.001  # a range, not a precise value (Fig. 15 c)
 
@@ -165,9 +168,9 @@ def test_context_specification_spreads_over_five_executions():
 @pytest.mark.parametrize(
     ("spec", "drop_width", "reason"),
     [
-        (SpecificationParams(dorsal_association=False), False, "unfamiliar skill"),
-        (SpecificationParams(semantic_analysis=True), False, "semantic analysis"),
-        (SpecificationParams(), True, "dorsal data delayed"),
+        ({"dorsal_association": False}, False, "unfamiliar skill"),
+        ({"semantic_analysis": True}, False, "semantic analysis"),
+        ({}, True, "dorsal data delayed"),
     ],
 )
 def test_the_context_takes_over_when_the_dorsal_association_cannot(spec, drop_width, reason):
@@ -183,7 +186,7 @@ def test_the_context_takes_over_when_the_dorsal_association_cannot(spec, drop_wi
 
 def test_update_brings_the_aperture_closer_to_the_width():
     specified = check_gripped(condition())
-    t = condition(upd=UpdateParams(enabled=True))
+    t = condition(upd={"enabled": True})
     updated = check_gripped(t)
     assert WIDTH < updated < specified - 3e-4  # closer to the object's width (Fig. 15 d)
     assert t.sms.running().plan.values["grip_aperture"] < t.sms.running().specified.values["grip_aperture"]
@@ -193,7 +196,7 @@ def test_update_brings_the_aperture_closer_to_the_width():
 def test_stop_holds_the_arm_still_until_a_new_behavior():
     stop = {"id": "b2", "scheme": "stop", "action": "stop", "bindings": {}, "activation": 0.9}
     again = {**GRIP, "id": "b3"}
-    t = run("default", sms=SmsParams(memory=""), ticks=4000, behaviors={5: GRIP, 150: stop, 700: again}, until=done)
+    t = run("default", ticks=4000, behaviors={5: GRIP, 150: stop, 700: again}, until=done)
     stopped = [m["tick"] for m in t.motor if 150 < m["tick"] < 700]
     assert not stopped  # no further moves after the stop
     still = [tr["joint3"] for tr in t.truths if 250 <= tr["tick"] < 700]
@@ -204,7 +207,7 @@ def test_stop_holds_the_arm_still_until_a_new_behavior():
 
 def test_a_behavior_that_binds_release_deposits_the_object_at_home():
     release = {**GRIP, "bindings": {**GRIP["bindings"], "release": True}}
-    t = run("default", sms=SmsParams(memory=""), ticks=3000, behaviors={5: release})
+    t = run("default", ticks=3000, behaviors={5: release})
     assert t.found() == ["initial", "holding", "final"]
     assert t.line_ticks("hand", "deposit") and t.line_ticks("hand", "deposit")[0] > t.tick_of("final") - 20
     end = t.truths[-1]

@@ -12,23 +12,21 @@ from pathlib import Path
 
 import pytest
 
-from services.sms.core import NETWORKS, SmsCore, SmsParams, memory_path
+from services.sms.core import NETWORKS, SmsCore
 from services.sms.memory import SensoryMotorMemory
-from services.sms.subsumption import NetworkError
+from tests.support.declared import declared
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_templates_are_versioned_and_records_kept(tmp_path):
+def test_templates_are_versioned_and_kept(tmp_path):
     store = SensoryMotorMemory(tmp_path / "a" / "b" / "sms.sqlite")  # directories are created
     assert store.put_template("grip", "one", "f.toml") == 1
     assert store.put_template("grip", "one", "f.toml") == 1  # same text: same version
     assert store.put_template("grip", "two", "f.toml") == 2
-    store.put_record("errors", "lift", {"n": 3, "s": 1})
     store.close()
     again = SensoryMotorMemory(tmp_path / "a" / "b" / "sms.sqlite")
     assert again.template("grip") == ("two", "f.toml", 2)
-    assert again.records("errors") == {"lift": {"n": 3, "s": 1}}
     assert again.db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
     assert again.check() == "ok"
     assert SensoryMotorMemory(":memory:").templates() == {}
@@ -43,7 +41,6 @@ WRITER = textwrap.dedent(
     i = 0
     while True:
         store.put_template(f"t{i}", text + f"# copy {i}\\n", "writer")
-        store.put_record("count", "n", i)
         print(i, flush=True)
         i += 1
     """
@@ -77,32 +74,36 @@ def test_the_store_survives_a_kill_in_the_middle_of_writing(tmp_path):
     text = (NETWORKS / "grip.toml").read_text()
     for i in range(last + 1):  # everything it reported committed is there, whole
         assert templates[f"t{i}"][0] == text + f"# copy {i}\n"
-    assert store.records("count")["n"] >= last
     # and it is still a working store
     store.put_template("after", "x", "test")
     assert store.template("after") == ("x", "test", 1)
     assert sqlite3.connect(path).execute("PRAGMA integrity_check").fetchone()[0] == "ok"
 
 
-def test_the_core_loads_its_networks_into_memory_and_keeps_them(tmp_path):
-    path = str(tmp_path / "smm" / "sms.sqlite")
-    core = SmsCore(SmsParams(memory=path), seed=0)
-    saved = core.save()
-    assert saved["templates"]["grip"] == (NETWORKS / "grip.toml").read_text()
-    # a template learned (or given) later is stored and survives a restart
-    other = saved["templates"]["grip"].replace('name = "grip"', 'name = "grip2"', 1)
-    core.load({"templates": {"grip2": other}})
+def test_the_core_keeps_its_memory_in_the_store_directory_it_is_given(tmp_path):
+    core = SmsCore(declared("sms"), seed=0, store_dir=tmp_path / "a1")
     core.stop()
-    again = SmsCore(SmsParams(memory=path), seed=0)
-    assert set(again.networks) == {"grip", "grip2"}
-    assert again.save()["templates"]["grip2"] == other
+    store = SensoryMotorMemory(tmp_path / "a1" / "sms.sqlite")  # params.memory, in the given directory
+    text = (NETWORKS / "grip.toml").read_text()
+    assert store.template("grip")[0] == text
+    # a template stored in Sensory Motor Memory (learned or given later) is used after a restart
+    store.put_template("grip2", text.replace('name = "grip"', 'name = "grip2"', 1), "test")
+    store.close()
+    again = SmsCore(declared("sms", memory="smm.sqlite"), seed=0, store_dir=tmp_path / "a1")
+    assert set(again.networks) == {"grip"} and (tmp_path / "a1" / "smm.sqlite").is_file()  # another file
     again.stop()
-    with pytest.raises(NetworkError, match=r"<saved template bad>: \(top level\): missing key 'modules'"):
-        SmsCore(SmsParams(memory=""), seed=0).load({"templates": {"bad": 'name = "bad"\nlines = 3'}})
+    again = SmsCore(declared("sms"), seed=0, store_dir=tmp_path / "a1")
+    assert set(again.networks) == {"grip", "grip2"}
+    again.stop()
 
 
-def test_memory_path():
-    assert memory_path("") == ":memory:"
-    assert memory_path("var/{agent}/sms.sqlite", {"LIDA_AGENT": "b7"}) == str(ROOT / "var" / "b7" / "sms.sqlite")
-    assert memory_path("var/{agent}/sms.sqlite", {}) == str(ROOT / "var" / "a1" / "sms.sqlite")
-    assert memory_path("/tmp/x.sqlite", {}) == "/tmp/x.sqlite"
+def test_without_a_store_directory_the_memory_is_in_the_process(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("LIDA_AGENT", "b7")  # the core reads no settings
+    core = SmsCore(declared("sms"), seed=0)
+    assert core.memory.path == ":memory:" and set(core.networks) == {"grip"}
+    core.stop()
+    assert list(tmp_path.iterdir()) == []
+    for bad in ("", "..", "var/sms.sqlite", "/tmp/sms.sqlite"):
+        with pytest.raises(ValueError, match="memory: expected a plain file name"):
+            declared("sms", memory=bad)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from services.sms.specification import SpecificationParams, UpdateParams, aperture, specify, update
+from tests.support.declared import declared
 
-P = SpecificationParams()
+P = declared("sms").specification  # the grip declaration's: Eq. 10-11 and the widths of PAM's size labels
 FRESH = {"object_width": 0.025}
 CONTEXT = {"object": "object", "size": "small", "width": 0.025}
 
@@ -31,8 +34,8 @@ def test_the_dorsal_association_suppresses_the_context_one():
 @pytest.mark.parametrize(
     ("p", "width_tick", "dorsal", "reason"),
     [
-        (SpecificationParams(dorsal_association=False), 100, FRESH, "unfamiliar skill"),
-        (SpecificationParams(semantic_analysis=True), 100, FRESH, "semantic analysis"),
+        (replace(P, dorsal_association=False), 100, FRESH, "unfamiliar skill"),
+        (replace(P, semantic_analysis=True), 100, FRESH, "semantic analysis"),
         (P, 100 - P.delay_ticks - 10, FRESH, "dorsal data delayed"),  # the last width is too old
         (P, None, {}, "dorsal data delayed"),  # the width never came (the data terminated)
     ],
@@ -47,7 +50,7 @@ def test_the_context_specifies_when_the_dorsal_association_cannot(p, width_tick,
 
 
 def test_context_apertures_spread_over_the_approximate_rate():
-    p = SpecificationParams(dorsal_association=False)
+    p = replace(P, dorsal_association=False)
     values = [spec(p, seed=s).values["grip_aperture"] for s in range(200)]
     lo, hi = 0.025 * 1.2 * 1.0 - 0.004, 0.025 * 1.2 * 1.1 - 0.004
     assert all(lo <= v <= hi for v in values)
@@ -57,7 +60,7 @@ def test_context_apertures_spread_over_the_approximate_rate():
 
 
 def test_context_width_falls_back_on_the_size_label():
-    p = SpecificationParams(dorsal_association=False)
+    p = replace(P, dorsal_association=False)
     assert spec(p, bindings={"size": "large"}).width / spec(p, bindings={"size": "large"}).rate == pytest.approx(0.04)
     assert spec(p, bindings={"size": "small"}).width / spec(p, bindings={"size": "small"}).rate == pytest.approx(0.025)
     nothing = spec(p, bindings={"size": "medium"})
@@ -65,12 +68,12 @@ def test_context_width_falls_back_on_the_size_label():
 
 
 def test_unmodified_controller_binds_nothing():
-    got = spec(SpecificationParams(enabled=False))
+    got = spec(replace(P, enabled=False))
     assert got.source == "default" and got.values == {}  # the template keeps its 0.0656 m
 
 
 def test_semantic_analysis_without_a_context_width_falls_back_on_the_sensed_one():
-    got = spec(SpecificationParams(semantic_analysis=True), bindings={})
+    got = spec(replace(P, semantic_analysis=True), bindings={})
     assert got.source == "dorsal"
 
 
@@ -84,7 +87,7 @@ def test_update_brings_the_aperture_closer_to_the_width():
     assert 0.025 < values[-1] + 0.004 < 0.027
     assert update(UpdateParams(), P, FRESH, 100, 102, 10) == {}  # disabled
     assert update(u, P, {}, None, 102, 10) == {}  # no sensed width: nothing to update from
-    assert update(u, SpecificationParams(dorsal_association=False), FRESH, 100, 102, 10) == {}
+    assert update(u, replace(P, dorsal_association=False), FRESH, 100, 102, 10) == {}
 
 
 @pytest.mark.parametrize(

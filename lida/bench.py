@@ -125,7 +125,7 @@ def whole_mind(ticks: int) -> dict[str, float]:
             log = open(folder / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
             procs.append(subprocess.Popen(argv, env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT))
     try:
-        sim = procs[[p.args[2] for p in procs].index("sim.main")]
+        sim = next(p for p in procs if "sim.main" in p.args)
         sim.wait(timeout=max(120, ticks / 20))
     finally:
         for p in procs:

@@ -11,22 +11,29 @@ from services.runtime.paths import ROOT
 
 
 def _run(args: argparse.Namespace) -> int:
+    from services.runtime.settings import SettingsError, from_env
+
     from .check import check
-    from .envfile import write_run_env
 
     os.chdir(ROOT)
-    env_file, env = write_run_env(ROOT / ".env", ROOT / "var" / f"run-{os.getpid()}.env", os.environ)
-    problems = check(env.get("LIDA_SCENARIO", "grip"))
+    try:
+        settings = from_env()
+    except SettingsError as exc:
+        print(f"lida run: {exc}", file=sys.stderr)
+        return 2
+    problems = check(settings.scenario)
     if problems:
         print("lida run: the mind would not start:\n  " + "\n  ".join(problems), file=sys.stderr)
         return 2
     honcho = Path(sys.executable).with_name("honcho")
+    ticks = f"{settings.ticks} ticks" if settings.ticks else "until Ctrl-C"
     print(
-        f"lida run: {env.get('LIDA_SCENARIO')} scenario, {env.get('LIDA_PACING')} pacing, "
-        f"{env.get('LIDA_TICKS')} ticks (0: until Ctrl-C), recording to {env.get('LIDA_RECORDING')}",
+        f"lida run: {settings.scenario} scenario, {settings.pacing} pacing, {ticks}, "
+        f"recording to {settings.recording_path()}",
         file=sys.stderr,
     )
-    os.execv(str(honcho), [str(honcho), "start", "-e", str(env_file), *args.processes])
+    # The environment goes to honcho as it is: every process applies the same defaults (settings.py).
+    os.execv(str(honcho), [str(honcho), "start", "-f", str(ROOT / "Procfile"), *args.processes])
     return 0
 
 
@@ -116,7 +123,7 @@ def parser() -> argparse.ArgumentParser:
     """The argument parser (kept separate so tests can check the help text)."""
     p = argparse.ArgumentParser(prog="lida", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="start the whole mind with honcho (settings from .env and the environment)")
+    run = sub.add_parser("run", help="start the whole mind with honcho (settings from the environment)")
     run.add_argument("processes", nargs="*", help="only these Procfile processes (default: all)")
     run.set_defaults(func=_run)
     check = sub.add_parser("check", help="check schemas, mind.toml, the Procfile and a scenario before launch")

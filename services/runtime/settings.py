@@ -1,8 +1,10 @@
 """Process settings from the environment, read the same way by every process.
 
-honcho loads ``.env`` (the documented defaults) into every process; a process
-started by hand gets the same defaults from here. A bad value stops start-up with
-the variable's name and what was expected, never a silent fallback.
+The defaults live here and only here (there is no ``.env``: honcho would let one win over
+the environment), so plain ``honcho start``, ``honcho start sim recorder``, ``lida run``
+and a process started by hand all take a variable set in the environment over the
+default. A bad value stops start-up with the variable's name and what was expected,
+never a silent fallback.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 from .paths import ROOT, SCENARIOS, WIRING
 
 PACINGS = ("realtime", "lockstep")
+DEFAULT_TICKS = 20_000  # 20 s of simulated time; LIDA_TICKS=0 runs until stopped
 
 
 class SettingsError(ValueError):
@@ -31,7 +34,7 @@ class Settings:
     scenario: str = "grip"
     pacing: str = "realtime"
     seed: int = 0
-    ticks: int = 0
+    ticks: int = DEFAULT_TICKS
     recording: str = ""
     zenoh_config: str = ""
     zenoh_port: int = 7447
@@ -134,7 +137,7 @@ def from_env(env: Mapping[str, str] | None = None) -> Settings:
         scenario=scenario,
         pacing=pacing,
         seed=_int(env, "LIDA_SEED", 0, 0),
-        ticks=_int(env, "LIDA_TICKS", 0, 0),
+        ticks=_int(env, "LIDA_TICKS", DEFAULT_TICKS, 0),
         recording=env.get("LIDA_RECORDING", "").strip(),
         zenoh_config=zenoh_config,
         zenoh_port=_port(env),

@@ -17,7 +17,7 @@ def test_defaults():
     assert settings.scenario == "grip"
     assert settings.pacing == "realtime"
     assert settings.seed == 0
-    assert settings.ticks == 0
+    assert settings.ticks == 20_000
     assert settings.recording == ""
     assert settings.zenoh_config == ""
     assert settings.zenoh_port == 7447

@@ -71,6 +71,7 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
         LIDA_TICKS=str(condition.ticks),
         LIDA_SEED=str(condition.seed),
         LIDA_RECORDING=str(recording),
+        LIDA_STORE=str(out / "stores" / condition.name),  # conditions never share long-term memory
         LIDA_ZENOH_PORT=str(port),
         LIDA_AGENT="experiment",
         LIDA_LOG_LEVEL="WARNING",

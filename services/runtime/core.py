@@ -43,10 +43,14 @@ class ModuleParams:
 class Core:
     """One base with no-op hooks; modules override what they need.
 
-    Subclasses set ``Params`` to their parameter dataclass (derived from ModuleParams).
+    Subclasses set ``Params`` to their parameter dataclass (derived from ModuleParams). A core
+    with long-term memory sets ``keeps_memory`` and takes ``store_dir`` (where to keep it; None
+    keeps it in the process): the shell hands it the run's store folder (LIDA_STORE), while
+    replay and in-process runs give none, so they never touch a live store.
     """
 
     Params: ClassVar[type[ModuleParams]] = ModuleParams
+    keeps_memory: ClassVar[bool] = False
 
     def __init__(self, params: ModuleParams, seed: int) -> None:
         self.params = params

@@ -41,7 +41,10 @@ def pin_cpus(settings: Settings) -> None:
 def build_core(name: str, core_cls: type[Core], settings: Settings) -> Core:
     """The core as the scenario declares it, seeded for this module."""
     params = section(settings.scenario_file(), name, core_cls.Params)
-    return core_cls(params, module_seed(settings.seed, name))
+    seed = module_seed(settings.seed, name)
+    if core_cls.keeps_memory:
+        return core_cls(params, seed, store_dir=settings.store_path())  # type: ignore[call-arg]
+    return core_cls(params, seed)
 
 
 def run(name: str, core_cls: type[Core]) -> None:

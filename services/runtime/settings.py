@@ -42,6 +42,7 @@ class Settings:
     rate: float = 1.0
     log_level: str = "INFO"
     mind: str = ""
+    store: str = ""
 
     def mind_path(self) -> Path:
         """The wiring file (LIDA_MIND, default mind.toml of the checkout)."""
@@ -61,6 +62,11 @@ class Settings:
         if self.scenario.endswith(".toml"):
             return Path(self.scenario).resolve()
         return SCENARIOS / f"{self.scenario}.toml"
+
+    def store_path(self) -> Path:
+        """Where modules keep long-term memory (LIDA_STORE, default var/<agent>; relative to the checkout)."""
+        path = Path(self.store or f"var/{self.agent}")
+        return path if path.is_absolute() else ROOT / path
 
     def recording_path(self) -> Path:
         """Where the recorder writes; relative paths are taken from the checkout."""
@@ -139,6 +145,7 @@ def from_env(env: Mapping[str, str] | None = None) -> Settings:
         seed=_int(env, "LIDA_SEED", 0, 0),
         ticks=_int(env, "LIDA_TICKS", DEFAULT_TICKS, 0),
         recording=env.get("LIDA_RECORDING", "").strip(),
+        store=env.get("LIDA_STORE", "").strip(),
         zenoh_config=zenoh_config,
         zenoh_port=_port(env),
         cpus=_cpus(env),

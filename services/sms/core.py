@@ -106,6 +106,7 @@ class SmsCore(Core):
 
     Params = SmsParams
     params: SmsParams
+    keeps_memory = True
 
     def __init__(self, params: SmsParams, seed: int, store_dir: Path | None = None) -> None:
         """`store_dir`: where Sensory Motor Memory persists (as ``store_dir / params.memory``); None: in memory."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import pytest
 
@@ -82,6 +83,11 @@ def test_key_and_prefix():
 
 def test_relative_recording_is_taken_from_the_checkout():
     assert from_env({"LIDA_RECORDING": "out/r.mcap"}).recording_path() == ROOT / "out" / "r.mcap"
+
+
+def test_the_store_is_per_agent_unless_set():
+    assert from_env({"LIDA_AGENT": "b7"}).store_path() == ROOT / "var" / "b7"
+    assert from_env({"LIDA_STORE": "/tmp/smm"}).store_path() == Path("/tmp/smm")
 
 
 BAD = [

@@ -151,6 +151,9 @@ def load(path: Path = WIRING, schemas: Registry | None = None, text: str | None 
                 )
             inputs.append(Input(port, module, channel, published[module][channel]))
         modules[name] = ModuleWiring(name, published[name], tuple(inputs), name in clocks, str(spec.get("core", "")))
+    recorder = _table(raw.get("recorder", {}), path, "[recorder]")
+    if recorder:
+        raise WiringError(f"{path}: recorder.{sorted(recorder)[0]}: unknown key; [recorder] takes no keys")
     return Wiring(modules, path, recorder="recorder" in raw)
 
 

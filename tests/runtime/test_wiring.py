@@ -180,7 +180,7 @@ def test_core_class_has_what_the_shell_and_the_in_process_mind_call(module):
     cls = _import_or_skip(module)
     missing = [
         name
-        for name in ("Params", "first_tick", "next_step_tick", "next_output_tick", "step", "save", "load", "stop")
+        for name in ("Params", "keeps_memory", "first_tick", "next_step_tick", "next_output_tick", "step", "stop")
         if not hasattr(cls, name)
     ]
     assert not missing, f"{module.core} lacks {', '.join(missing)}"
@@ -208,3 +208,9 @@ def test_clock_must_be_true_or_false():
 
 def test_unknown_module_key():
     expect_error(TOY.replace('consumes = { ticks = "a/out" }', 'consume = { ticks = "a/out" }'), "modules.b.consume")
+
+
+def test_the_recorder_table_takes_no_keys(tmp_path):
+    text = WIRING.read_text().replace("[recorder]", '[recorder]\nsubscribes = "**"')
+    with pytest.raises(WiringError, match=r"recorder.subscribes: unknown key"):
+        load(tmp_path / "mind.toml", text=text)

@@ -1,9 +1,12 @@
 """Replay: rebuild one module's core from a recording and check it does what it did.
 
-The core is built from the declaration and seed stored in the recording, stepped at
-every tick of its schedule, and fed at each step exactly the inputs its manifest
-says it consumed. Its outputs are compared with the recorded ones, tick by tick. A
-recording is therefore a regression test of every module in it.
+The core is built from the declaration and seed stored in the recording (its long-term
+memory in the process, never a live store), stepped at every tick of its schedule, and fed
+at each step what it consumed: in a lockstep recording, what the lockstep rule gives
+(`services.runtime.lockstep`, the same object the shell steps by), checked against the
+recorded manifest; in a realtime one, exactly what the manifest lists. Its outputs are
+compared with the recorded ones, tick by tick. A recording is therefore a regression
+test of every module in it.
 """
 
 from __future__ import annotations
@@ -17,9 +20,10 @@ from typing import Any
 
 import msgpack
 
-from services.runtime.core import Core, module_seed
+from services.runtime.core import Core, Inputs, module_seed
 from services.runtime.declarations import build
 from services.runtime.envelope import Message
+from services.runtime.lockstep import Lockstep, Port
 from services.runtime.wiring import Wiring
 from services.runtime.wiring import load as load_wiring
 
@@ -128,9 +132,12 @@ def replay(path: Path, module: str) -> ReplayResult:
         if wm.body["final"]:
             last = max(last, min(wm.body["through"], int(recording.run.get("ticks", 0)) or wm.body["through"]))
     result = ReplayResult(module)
+    rule = _lockstep(recording, mind, module) if recording.run.get("pacing") == "lockstep" else None
     tick = core.first_tick()
     while tick <= last:
         inputs = _inputs(recording, manifests.get(tick), result)
+        if rule is not None:
+            inputs = _by_rule(rule, tick, inputs, result)
         produced = {c: [_normal(b) for b in bodies] for c, bodies in core.step(tick, inputs).items() if bodies}
         expected = {c: bodies for c, bodies in outputs.get(tick, {}).items()}
         _compare(result, tick, produced, expected)
@@ -138,6 +145,27 @@ def replay(path: Path, module: str) -> ReplayResult:
         result.last_tick = tick
         tick = core.next_step_tick(tick)
     return result
+
+
+def _lockstep(recording: Recording, mind: Wiring, module: str) -> Lockstep:
+    """The module's lockstep state holding every recorded message of its inputs."""
+    rule = Lockstep(Port(i.module, i.channel, i.port) for i in mind[module].inputs)
+    for i in mind[module].inputs:
+        for message in recording.by_key.get(f"{recording.prefix}/{i.module}/{i.channel}", []):
+            rule.receive(i.module, i.channel, message)
+    return rule
+
+
+def _by_rule(rule: Lockstep, tick: int, manifested: dict[str, list[Message]], result: ReplayResult) -> Inputs:
+    """What the lockstep rule feeds at `tick`; a recorded manifest that says otherwise is a mismatch."""
+    inputs = rule.take(tick)
+
+    def ids(given: dict[str, list[Message]]) -> list[tuple[str, str, int]]:
+        return sorted((port, m.src, m.seq) for port, messages in given.items() for m in messages)
+
+    if ids(inputs) != ids(manifested):
+        result.mismatches.append(f"tick {tick}: the manifest lists other inputs than the lockstep rule gives")
+    return inputs
 
 
 def _inputs(recording: Recording, manifest: Message | None, result: ReplayResult) -> dict[str, list[Message]]:

@@ -35,6 +35,7 @@ class InProcessMind:
     agent: str = "a1"
     schemas: Registry = field(default_factory=registry)
     wire: bool = True
+    validate: bool = False  # check every published body against its schema (tests)
     log: list[Message] = field(default_factory=list)
 
     @classmethod
@@ -63,13 +64,19 @@ class InProcessMind:
             self.promise(name, core.first_tick() - 1)
 
     # ----- standing in for a module --------------------------------------------------
-    def feed(self, module: str, channel: str, tick: int, body: dict[str, Any]) -> Message:
+    def feed(
+        self, module: str, channel: str, tick: int, body: dict[str, Any], validate: bool | None = None
+    ) -> Message:
         """Publish one body as `module` would (stamped, seq'd, through the codec), to its consumers."""
         key = f"lida/{self.agent}/{module}/{channel}"
         seq = self._seqs.get((module, channel), -1) + 1
         self._seqs[(module, channel)] = seq
         schema = self.schemas[self.mind.schema_of(module, channel)]
         message = Message(schema.name, schema.version, module, seq, tick, body, key)
+        if self.validate if validate is None else validate:
+            reason = schema.errors(message)
+            if reason is not None:
+                raise ValueError(f"{module}/{channel} at tick {tick}: {reason}: {body}")
         # Through the codec as on the wire, so bodies compare exactly with a recording.
         message = decode(encode(message), key) if self.wire else message
         self.log.append(message)

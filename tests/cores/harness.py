@@ -1,7 +1,7 @@
-"""A hand-made lockstep for cores in one process: messages with seq, one tick of delay per hop.
+"""Cores in one process by the lockstep rule (the in-process mind), with hand-fed inputs and schema checks.
 
-A core stepping at tick t gets the messages stamped before t that it has not had yet,
-oldest first, on the ports mind.toml gives it; what it returns is stamped t, checked
+A core stepping at tick t gets the messages stamped before t that it has not had yet, in
+(tick, src, seq) order, on the ports mind.toml gives it; what it returns is stamped t, checked
 against the channel's schema and delivered to every consumer that is present.
 """
 
@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from services.runtime import Core, Message
+from services.runtime.inprocess import InProcessMind
 from services.runtime.schemas import registry
 from services.runtime.wiring import wiring
 
@@ -27,47 +28,27 @@ def schema_errors(schema: str, body: dict[str, Any]) -> str | None:
 
 
 class Mind:
-    """The given cores (by module name) wired as mind.toml says; `sim` frames are fed by hand."""
+    """The given cores (by module name) in the in-process mind; modules without a core are fed by hand.
+
+    Every published body is checked against its channel's schema. A hand-fed module promises
+    through t - 1 when the mind steps t, so what it publishes stamped t reaches consumers after t.
+    """
 
     def __init__(self, cores: dict[str, Core]) -> None:
         self.wiring = wiring()
         self.cores = cores
-        self.seq: dict[tuple[str, str], int] = defaultdict(int)
-        self.inbox: dict[str, list[tuple[str, Message]]] = {name: [] for name in cores}
-        self.due = {name: core.first_tick() for name, core in cores.items()}
-        self.log: dict[str, list[Message]] = defaultdict(list)  # "module/channel" -> messages
+        self.inner = InProcessMind(self.wiring, cores, wire=False, validate=True)
+        self.fed = [name for name in self.wiring.names if name not in cores]
 
     def publish(self, module: str, channel: str, tick: int, body: dict[str, Any], check: bool = True) -> None:
-        """Stamp, check and deliver one body."""
-        schema = self.wiring.schema_of(module, channel)
-        if check:
-            reason = schema_errors(schema, body)
-            assert reason is None, f"{module}/{channel} at {tick}: {reason}: {body}"
-        seq = self.seq[(module, channel)]
-        self.seq[(module, channel)] = seq + 1
-        msg = Message(schema, registry()[schema].version, module, seq, tick, body, key=f"{module}/{channel}")
-        self.log[f"{module}/{channel}"].append(msg)
-        for name in self.cores:
-            for port in self.wiring[name].inputs:
-                if port.module == module and port.channel == channel:
-                    self.inbox[name].append((port.port, msg))
+        """Stamp, check and deliver one body as `module` would."""
+        self.inner.feed(module, channel, tick, body, validate=check)
 
     def step(self, tick: int) -> None:
-        """Step every core due at `tick` with what was stamped before it."""
-        for name, core in self.cores.items():
-            if self.due[name] != tick:
-                continue
-            ready = [(p, m) for p, m in self.inbox[name] if m.tick < tick]
-            self.inbox[name] = [(p, m) for p, m in self.inbox[name] if m.tick >= tick]
-            inputs: dict[str, list[Message]] = defaultdict(list)
-            for port, msg in sorted(ready, key=lambda pm: (pm[1].tick, pm[1].src, pm[1].seq)):
-                inputs[port].append(msg)
-            outputs = core.step(tick, dict(inputs))
-            for channel, bodies in outputs.items():
-                assert channel in self.wiring[name].publishes, f"{name} published on unknown channel {channel}"
-                for body in bodies:
-                    self.publish(name, channel, tick, body)
-            self.due[name] = core.next_step_tick(tick)
+        """Step every core due by `tick` with what was stamped before it."""
+        for name in self.fed:
+            self.inner.promise(name, tick - 1)
+        self.inner.step_until(tick)
 
     def run(self, ticks: Iterable[int], frames: Callable[[int], dict[str, Any] | None]) -> None:
         """Run the ticks, publishing frames(t) as the simulator's sensor frame when it is not None."""
@@ -77,9 +58,17 @@ class Mind:
                 self.publish("sim", "sensors", tick, frame, check="vision" not in frame)
             self.step(tick)
 
+    @property
+    def log(self) -> dict[str, list[Message]]:
+        """Every message published, by "module/channel"."""
+        out: dict[str, list[Message]] = defaultdict(list)
+        for m in self.inner.log:
+            out[m.key.split("/", 2)[2]].append(m)
+        return out
+
     def bodies(self, key: str) -> list[dict[str, Any]]:
         """Bodies published on `key` ("module/channel")."""
-        return [m.body for m in self.log[key]]
+        return [m.body for m in self.inner.log if m.key.endswith(f"/{key}")]
 
 
 def frame(

@@ -1,9 +1,10 @@
-"""A closed loop in one process: the simulator, sensory memory and the SMS, stepped as lockstep would.
+"""A closed loop in one process: the simulator, sensory memory and the SMS, stepped by the lockstep rule.
 
-Each core steps at its own schedule (sim every tick, sensory memory at phase 1, the SMS at
-phase 2, both with period 10, as scenarios/grip.toml declares them) and consumes the
-messages stamped before its tick, so the delays are those of the distributed mind: a frame
-of tick t reaches the SMS at t + 2 and its motor commands reach the physics at t + 3.
+The three cores run in the in-process mind (the lockstep rule of the shell) at their declared
+schedules (sim every tick, sensory memory at phase 1, the SMS at phase 2, both with period 10),
+so the delays are those of the distributed mind: a frame of tick t reaches the SMS at t + 2 and
+its motor commands reach the physics at t + 3. The test stands in for procedural memory (the
+behaviors) and the global workspace (silent).
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from services.runtime import Message
+from services.runtime import Inputs, Outputs
+from services.runtime.inprocess import InProcessMind
+from services.runtime.wiring import wiring
 from services.sensory_memory.core import SensoryMemoryCore
 from services.sms.core import SmsCore, SmsParams
 from sim.core import SimCore, SimParams
@@ -76,8 +79,8 @@ class Trace:
         return [c["value"] for m in self.motor for c in m["commands"] if c["motor"] == "gripper"]
 
 
-def _msg(schema: str, body: dict[str, Any], tick: int, seq: int, src: str) -> Message:
-    return Message(schema, 1, src, tick, tick, body)
+class _Until(Exception):
+    """Raised inside the SMS's step when the caller's `until` holds: the loop ends there."""
 
 
 def run(
@@ -96,42 +99,51 @@ def run(
     core = SmsCore(sms or declared("sms"), seed=seed)
     trace = Trace(core)
     behaviors = {5: GRIP} if behaviors is None else behaviors
-    frames: list[Message] = []
-    dorsal: list[Message] = []
-    motor: list[Message] = []
-    pending_behaviors: list[Message] = []
-    for tick in range(ticks):
-        if tick in behaviors:
-            pending_behaviors.append(_msg("behavior", behaviors[tick], tick - 1, tick, "procedural"))
-        out = sim.step(tick, {"motor": [m for m in motor if m.tick < tick]})
-        motor = [m for m in motor if m.tick >= tick]
-        if "sensors" in out:
-            frames.append(_msg("sensor_frame", out["sensors"][0], tick, tick, "sim"))
-            trace.truths.append({"tick": tick, **out["truth"][0]})
-        if tick % 10 == 1:
-            got = memory.step(tick, {"frame": [m for m in frames if m.tick < tick]})
-            frames = [m for m in frames if m.tick >= tick]
-            for body in got.get("dorsal", []):
-                if dorsal_filter is not None:
-                    body = {**body, "values": dorsal_filter(dict(body["values"]))}
-                dorsal.append(_msg("dorsal", body, tick, tick, "sensory_memory"))
-                trace.dorsal.append({"tick": tick, **body["values"]})
-        if tick % 10 == 2:
-            inputs = {"dorsal": [m for m in dorsal if m.tick < tick]}
-            if pending_behaviors:
-                inputs["behavior"] = pending_behaviors
-                pending_behaviors = []
-            dorsal = [m for m in dorsal if m.tick >= tick]
-            got = core.step(tick, inputs)
-            for body in got.get("motor", []):
-                motor.append(_msg("motor_commands", body, tick, tick, "sms"))
-                trace.motor.append({"tick": tick, **body})
-            for body in got.get("expectation", []):
-                trace.expectations.append({"tick": tick, **body})
-            running = core.running()
-            if running is not None and running.last is not None and running.last_tick == tick:
-                out = running.last.out
-                trace.lines.append({"tick": tick, **{k: e.module for k, e in out.items() if e is not None}})
-            if until is not None and until(trace):
-                break
+    _observe(sim, memory, core, trace, dorsal_filter, until)
+    mind = InProcessMind(wiring(), {"sim": sim, "sensory_memory": memory, "sms": core}, wire=False)
+    fed = [name for name in wiring().names if name not in mind.cores]
+    try:
+        for tick in range(ticks):
+            if tick in behaviors:
+                mind.feed("procedural", "behavior", tick - 1, behaviors[tick])
+            for name in fed:
+                mind.promise(name, tick - 1)
+            mind.step_until(tick)
+    except _Until:
+        pass
     return trace
+
+
+def _observe(sim: SimCore, memory: SensoryMemoryCore, core: SmsCore, trace: Trace,
+             dorsal_filter: Callable[[dict[str, Any]], dict[str, Any]] | None,
+             until: Callable[[Trace], bool] | None) -> None:
+    """Wrap the three cores' steps so the trace sees (and the filter changes) what they publish."""
+    sim_step, memory_step, sms_step = sim.step, memory.step, core.step
+
+    def on_sim(tick: int, inputs: Inputs) -> Outputs:
+        out = sim_step(tick, inputs)
+        for body in out.get("truth", []):
+            trace.truths.append({"tick": tick, **body})
+        return out
+
+    def on_memory(tick: int, inputs: Inputs) -> Outputs:
+        out = memory_step(tick, inputs)
+        if "dorsal" in out:
+            if dorsal_filter is not None:
+                out["dorsal"] = [{**b, "values": dorsal_filter(dict(b["values"]))} for b in out["dorsal"]]
+            trace.dorsal += [{"tick": tick, **b["values"]} for b in out["dorsal"]]
+        return out
+
+    def on_sms(tick: int, inputs: Inputs) -> Outputs:
+        out = sms_step(tick, inputs)
+        trace.motor += [{"tick": tick, **b} for b in out.get("motor", [])]
+        trace.expectations += [{"tick": tick, **b} for b in out.get("expectation", [])]
+        running = core.running()
+        if running is not None and running.last is not None and running.last_tick == tick:
+            lines = running.last.out
+            trace.lines.append({"tick": tick, **{k: e.module for k, e in lines.items() if e is not None}})
+        if until is not None and until(trace):
+            raise _Until
+        return out
+
+    sim.step, memory.step, core.step = on_sim, on_memory, on_sms  # type: ignore[method-assign]

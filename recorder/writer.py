@@ -18,8 +18,9 @@ from types import TracebackType
 from typing import BinaryIO
 
 from mcap.writer import CompressionType, Writer
+from msgpack import unpackb
 
-from services.runtime.envelope import DecodeError, Message, decode
+from services.runtime.envelope import ENVELOPE_FIELDS, DecodeError, decode
 from services.runtime.schemas import Registry, registry
 
 from .stats import KeyStats, tick_text
@@ -33,6 +34,7 @@ MESSAGE_ENCODING = "msgpack"
 SCHEMA_ENCODING = "jsonschema"
 LIBRARY = "lida-recorder"
 _UINT32 = 2**32
+_ENVELOPE_KEYS = frozenset(ENVELOPE_FIELDS)
 
 
 class _FlushingFile:
@@ -112,23 +114,26 @@ class RecordingWriter:
         """Record one payload; False (and counted) if it is not an envelope we can store."""
         if self._closed:
             raise ValueError(f"{self.path}: the recording is closed")
-        stats = self.stats.setdefault(key, KeyStats())
-        message = self._decode(key, payload)
-        if message is None:
+        stats = self.stats.get(key)
+        if stats is None:
+            stats = self.stats[key] = KeyStats()
+        envelope = self._envelope(key, payload, stats)
+        if envelope is None:
             stats.undecodable += 1
             return False
-        channel_id = self._channels.get(key) or self._open_channel(key, message, stats)
-        if message.schema != stats.schema:
+        schema, seq, tick = envelope
+        channel_id = self._channels.get(key) or self._open_channel(key, schema, stats)
+        if schema != stats.schema:
             stats.mismatched += 1
         before = self._file.written
         self._mcap.add_message(
             channel_id,
             log_time=log_time_ns,
             data=payload,
-            publish_time=message.tick * NS_PER_TICK,
-            sequence=message.seq % _UINT32,
+            publish_time=tick * NS_PER_TICK,
+            sequence=seq % _UINT32,
         )
-        stats.observe(message.seq, message.tick)
+        stats.observe(seq, tick)
         self.messages += 1
         if self._file.written != before:
             self._chunk_done()
@@ -202,24 +207,48 @@ class RecordingWriter:
             counts[f"{key}.last_tick"] = tick_text(s.last_tick)
         return counts
 
-    def _decode(self, key: str, payload: bytes) -> Message | None:
-        """The envelope, or None if it cannot be stored (MCAP times are unsigned)."""
+    def _envelope(self, key: str, payload: bytes, stats: KeyStats) -> tuple[str, int, int] | None:
+        """(schema, seq, tick) of a storable envelope, or None (logged once per key).
+
+        Storable means what ``envelope.decode`` accepts, with a tick and seq >= 0
+        (MCAP times are unsigned).  The payload is unpacked once, as decode does,
+        and the envelope's shape checked in place; only a payload that fails that
+        check goes through decode itself, which then decides and gives the reason.
+        """
         try:
-            message = decode(payload, key)
-        except DecodeError as exc:
-            reason = str(exc)
+            raw = unpackb(payload, raw=False, strict_map_key=True)
+        except Exception:  # msgpack raises several unrelated types; decode names it below
+            raw = None
+        if (
+            type(raw) is dict
+            and raw.keys() == _ENVELOPE_KEYS
+            and type(schema := raw["schema"]) is str
+            and type(raw["version"]) is int
+            and type(raw["src"]) is str
+            and type(seq := raw["seq"]) is int
+            and type(tick := raw["tick"]) is int
+            and type(raw["body"]) is dict
+        ):
+            if tick >= 0 and seq >= 0:
+                return schema, seq, tick
+            reason = f"negative tick {tick} or seq {seq}"
         else:
-            if message.tick >= 0 and message.seq >= 0:
-                return message
-            reason = f"negative tick {message.tick} or seq {message.seq}"
-        if not self.stats[key].undecodable:
+            try:
+                message = decode(payload, key)
+            except DecodeError as exc:
+                reason = str(exc)
+            else:
+                if message.tick >= 0 and message.seq >= 0:
+                    return message.schema, message.seq, message.tick
+                reason = f"negative tick {message.tick} or seq {message.seq}"
+        if not stats.undecodable:
             log.warning("%s: payload not recorded: %s", key, reason)
         return None
 
-    def _open_channel(self, key: str, message: Message, stats: KeyStats) -> int:
+    def _open_channel(self, key: str, schema: str, stats: KeyStats) -> int:
         """A key's channel, typed by the schema of its first message."""
-        stats.schema = message.schema
-        schema_id = self._schema_id(message.schema)
+        stats.schema = schema
+        schema_id = self._schema_id(schema)
         channel_id = self._mcap.register_channel(key, MESSAGE_ENCODING, schema_id)
         self._channels[key] = channel_id
         return channel_id

@@ -12,11 +12,15 @@ from __future__ import annotations
 
 import logging
 import os
+import struct
 import time
 from pathlib import Path
 from types import TracebackType
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
+from mcap import __version__ as _MCAP_VERSION
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 from msgpack import unpackb
 
@@ -69,6 +73,76 @@ class _FlushingFile:
         self._file.close()
 
 
+#: mcap versions whose Writer internals _McapWriter.add_message repeats (checked byte for byte by a test).
+_FAST_MCAP_VERSIONS = frozenset({"1.6.0"})
+#: A Message record's opcode, length, channel id, sequence, log time and publish time (data follows).
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_OPCODE = int(Opcode.MESSAGE)
+
+
+class _MessageIndex(MessageIndex):
+    """A chunk's index of one channel, written with one struct.pack (the library packs each entry twice)."""
+
+    def write(self, stream: Any) -> None:
+        count = len(self.records)
+        entries = [value for entry in self.records for value in entry]
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write(struct.pack(f"<HI{2 * count}Q", self.channel_id, 16 * count, *entries))
+        stream.finish_record()
+
+
+class _McapWriter(Writer):
+    """mcap's Writer with a cheaper add_message that writes the same bytes.
+
+    The library builds a Message record object and writes it field by field
+    (a struct.pack, and a seek back for the length, per field): about 17 us a
+    message here, most of the recorder's time.  This one packs the record's
+    head in one call, keeps the same statistics, chunk times and message
+    index as the library does, and writes each chunk's message indexes in one
+    call per channel.  It is used only with the mcap versions it was
+    checked against; with any other the library's own add_message runs.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.fast = _MCAP_VERSION in _FAST_MCAP_VERSIONS and kwargs.get("use_chunking", True)
+        if self.fast:
+            self._statistics = self._Writer__statistics  # type: ignore[attr-defined]
+            self._chunk = self._Writer__chunk_builder  # type: ignore[attr-defined]
+            self._chunk_limit: int = self._Writer__chunk_size  # type: ignore[attr-defined]
+            self._finalize_chunk = self._Writer__finalize_chunk  # type: ignore[attr-defined]
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
+        """Add one message to the chunk in progress (as Writer.add_message does)."""
+        if not self.fast:
+            super().add_message(channel_id, log_time, data, publish_time, sequence)
+            return
+        # Packed first: a value out of range raises before anything changed.
+        head = _MESSAGE_HEAD.pack(_MESSAGE_OPCODE, 22 + len(data), channel_id, sequence, log_time, publish_time)
+        stats = self._statistics
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        chunk = self._chunk
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = _MessageIndex(channel_id=channel_id, records=[])
+        buffer = chunk.record_writer._buffer
+        index.records.append((log_time, buffer.tell()))
+        chunk.num_messages += 1
+        buffer.write(head)
+        buffer.write(data)
+        if buffer.tell() > self._chunk_limit:
+            self._finalize_chunk()
+
+
 class RecordingWriter:
     """One recording: feed it (key, payload, receive time); close writes the summary.
 
@@ -91,7 +165,7 @@ class RecordingWriter:
         self._schemas = schemas or registry()
         self._chunk_age_ns = int(chunk_age_s * 1e9)
         self._file = _FlushingFile(self.path)
-        self._mcap = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)  # type: ignore[arg-type]
+        self._mcap = _McapWriter(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)  # type: ignore[arg-type]
         self._mcap.start(profile="", library=LIBRARY)
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, int] = {}

@@ -115,3 +115,48 @@ def test_refusals_are_logged_once_per_key(tmp_path: Path, caplog: pytest.LogCapt
             assert not writer.write("lida/a1/sms/motor", data, 2)
     assert writer.stats[KEY].undecodable == 3
     assert [r.getMessage().split(":")[0] for r in caplog.records] == [KEY, "lida/a1/sms/motor"]
+
+
+def _record(path: Path, items: list[tuple[str, bytes]], chunk_size: int) -> RecordingWriter:
+    with RecordingWriter(path, {"lida.run": {"agent": "a1"}}, chunk_size=chunk_size) as writer:
+        for i, (key, data) in enumerate(items):
+            writer.write(key, data, 5_000_000 + (i * 7919) % 1000 * 1000)  # log times out of order too
+            if i % 97 == 0:
+                writer.flush()
+            else:
+                writer.flush_if_due(0)
+    return writer
+
+
+def _items() -> list[tuple[str, bytes]]:
+    from tests.recorder.helpers import payload
+
+    items = []
+    for i in range(600):
+        items.append(("lida/a1/sim/clock", payload("clock", i, i)))
+        if i % 3 == 0:
+            items.append(("lida/a1/sim/health", payload("health", i // 3, i)))
+        if i % 5 == 0:
+            items.append((f"lida/a1/m{i % 4}/watermark", payload("watermark", i // 20, i, src=f"m{i % 4}")))
+        if i == 300:
+            items.append(("lida/a1/sim/clock", b"junk"))
+            items.append(("lida/a1/sim/unknown", payload("clock", 0, 2**40)))  # large tick
+    return items
+
+
+@pytest.mark.parametrize("chunk_size", [1024, 256 * 1024])
+def test_fast_mcap_path_writes_the_librarys_bytes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, chunk_size: int
+) -> None:
+    import recorder.writer as writer_module
+
+    items = _items()
+    fast = _record(tmp_path / "fast.mcap", items, chunk_size)
+    if writer_module._MCAP_VERSION not in writer_module._FAST_MCAP_VERSIONS:
+        pytest.skip(f"mcap {writer_module._MCAP_VERSION}: the library's add_message runs")
+    assert fast._mcap.fast
+    monkeypatch.setattr(writer_module, "_FAST_MCAP_VERSIONS", frozenset())
+    plain = _record(tmp_path / "plain.mcap", items, chunk_size)
+    assert not plain._mcap.fast
+    assert (tmp_path / "fast.mcap").read_bytes() == (tmp_path / "plain.mcap").read_bytes()
+    assert fast.counts() == plain.counts() and fast.gaps() == plain.gaps()

@@ -13,11 +13,11 @@ from __future__ import annotations
 import json
 import logging
 import os
-import queue
 import signal
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
 from types import FrameType
@@ -42,38 +42,57 @@ Item = tuple[str, bytes, int]
 
 
 class Inbox:
-    """What the Zenoh callback hands the main thread: (key, payload, receive time ns)."""
+    """What the Zenoh callback hands the main thread: (key, payload, receive time ns).
+
+    A deque (appends and pops are atomic) with a condition the main thread sleeps
+    on only while the deque is empty: the callback takes the lock just to wake a
+    sleeping main thread, and the main thread takes whole batches without a lock
+    per item.
+    """
 
     def __init__(self, size: int = QUEUE_SIZE) -> None:
-        self.items: queue.Queue[Item] = queue.Queue(maxsize=size)
+        self.items: deque[Item] = deque()
+        self.size = size
         self.dropped = 0
         self.accepting = True
+        self._ready = threading.Condition(threading.Lock())
+        self._sleeping = False
+
+    def __len__(self) -> int:
+        return len(self.items)
 
     def __call__(self, sample: zenoh.Sample) -> None:
-        """Runs on a Zenoh thread: stamp, queue or count the drop; never block."""
+        """Runs on a Zenoh thread: stamp, queue or count the drop; never block (but to wake the main thread)."""
         if not self.accepting:
             return
-        try:
-            self.items.put_nowait((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
-        except queue.Full:
+        if 0 < self.size <= len(self.items):  # size <= 0: unbounded, as queue.Queue's maxsize
             self.dropped += 1
+            return
+        self.items.append((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
+        if self._sleeping:
+            with self._ready:
+                self._ready.notify()
 
     def drain(self, writer: RecordingWriter, timeout: float, batch: int = 5000) -> int:
         """Write what is queued (waiting up to `timeout` for the first item); the count written."""
-        try:
-            item = self.items.get(timeout=timeout)
-        except queue.Empty:
-            return 0
+        items = self.items
+        if not items and timeout > 0.0:
+            with self._ready:
+                self._sleeping = True  # set before looking again: a put from now on wakes us
+                if not items:
+                    self._ready.wait(timeout)
+                self._sleeping = False
+        write = writer.write
+        pop = items.popleft
         count = 0
-        while True:
-            writer.write(*item)
-            count += 1
-            if count >= batch:
-                return count
+        while count < batch:
             try:
-                item = self.items.get_nowait()
-            except queue.Empty:
-                return count
+                item = pop()
+            except IndexError:
+                break
+            write(*item)
+            count += 1
+        return count
 
 
 def pin_cpus(cpus: Iterable[int]) -> None:
@@ -177,7 +196,7 @@ def _finish(inbox: Inbox, writer: RecordingWriter) -> None:
     drain_end = time.monotonic() + DRAIN_LIMIT_S
     while time.monotonic() < drain_end and inbox.drain(writer, 0.0):
         pass
-    left = inbox.items.qsize()
+    left = len(inbox)
     if left:
         log.warning("gave up draining: %d queued messages not recorded", left)
         inbox.dropped += left

@@ -44,7 +44,7 @@ HEALTH_PERIOD_S = 1.0
 STALL_WARN_S = 5.0
 END_WAIT_S = 60.0
 DRAIN_S = 0.5
-CLOCK_EVERY = 10  # ticks between realtime clock messages
+CLOCK_EVERY = 50  # ticks between realtime clock messages
 
 
 @dataclass
@@ -203,8 +203,8 @@ class Shell:
             self._logged.add((key, kind))
             self.log.warning("%s: dropped invalid message on %s (%s): %s", self.name, key, kind, reason)
 
-    def _pump(self, timeout: float) -> None:
-        """Take everything the callbacks queued, decode, validate, route."""
+    def _pump(self, timeout: float) -> int:
+        """Take everything the callbacks queued, decode, validate, route; how many there were."""
         start = time.monotonic()
         items = self.inbox.drain(max(timeout, 0.0))
         self.counters.wait_s += time.monotonic() - start
@@ -213,6 +213,7 @@ class Shell:
             self._accept(key, payload)
         if time.monotonic() >= self._next_health:
             self._publish_health()
+        return len(items)
 
     def _valid(self, key: str, payload: bytes, schema: str) -> Message | None:
         """The decoded message if it fits `schema`; else counted, logged once, None."""
@@ -370,19 +371,40 @@ class Shell:
             self._pump(0.05)
 
     def _run_realtime_clock(self) -> None:
+        """Pace the ticks to the wall clock, waking only for what is due or what arrives.
+
+        A tick that publishes (the core's next output, a clock message) is stepped when the
+        wall clock reaches it; the ticks between are stepped when something arrives or the
+        next publishing tick is due, and what arrived is applied from the tick the wall clock
+        had reached on its arrival (or the next tick to step, if that is later). So the physics
+        sees each input at the same tick as if it slept tick by tick, with a tenth of the wake-ups.
+        """
         start = time.monotonic()
         per_tick = 0.001 / self.settings.rate
         tick = self.core.first_tick()
+        arrived = False
         while not self.stopping and not self._past_end(tick):
-            due = start + tick * per_tick
-            while not self.stopping and time.monotonic() < due:
-                self._pump(due - time.monotonic())
+            reached = int((time.monotonic() - start) / per_tick)
+            if reached < tick and not arrived:
+                event = min(self.core.next_output_tick(tick - 1), -(-tick // CLOCK_EVERY) * CLOCK_EVERY)
+                arrived = self._pump(start + event * per_tick - time.monotonic()) > 0
+                continue
+            arrived = False
+            arrival = max(reached, tick)
+            while tick < arrival and not self._past_end(tick):  # nothing new arrived for these ticks
+                self._clock_step(tick, {})
+                tick += 1
+            if self._past_end(tick):
+                break
             self._pump(0)
-            if tick % CLOCK_EVERY == 0:
-                self._publish("clock", tick, {"rate": self.settings.rate, "every": CLOCK_EVERY})
-            self._step(tick, self.lockstep.take())
+            self._clock_step(tick, self.lockstep.take())
             tick = self.core.next_step_tick(tick)
         self._linger()
+
+    def _clock_step(self, tick: int, inputs: Inputs) -> None:
+        if tick % CLOCK_EVERY == 0:
+            self._publish("clock", tick, {"rate": self.settings.rate, "every": CLOCK_EVERY})
+        self._step(tick, inputs)
 
     def _run_realtime(self) -> None:
         tick = self.core.first_tick()

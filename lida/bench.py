@@ -1,14 +1,19 @@
 """`lida bench`: what the distribution costs, measured on this machine.
 
-Prints the one-hop latency between two processes speaking the mind's protocol
-(encode, Zenoh on loopback, decode, validate), the whole mind's lockstep speed on
-the grip scenario as real processes, the same cores stepped in one process
-without Zenoh, and the ratio of the two.
+Prints (and with --json writes) the one-hop latency between two processes speaking the
+mind's protocol (encode, Zenoh on loopback, decode, validate); the whole grip mind as real
+processes in lockstep (ticks per second) beside the same cores stepped in one process
+without Zenoh (with each core's cost per step), and their ratio; the whole mind in
+realtime: CPU of all processes per simulated second at LIDA_RATE=1, and every module's
+largest tick lag at LIDA_RATE=5. `--reliability N` runs the realtime grip N times (seeds
+1..N, optionally beside a CPU-bound process) and counts the lifts. Start-up is excluded
+from every figure: CPU and time are counted from the first sensor frame to the last.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import socket
 import statistics
@@ -17,7 +22,10 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 from services.runtime import decode, encode, from_env
 from services.runtime.declarations import read
@@ -101,66 +109,202 @@ def latency(messages: int) -> dict[str, float]:
     }
 
 
-def whole_mind(ticks: int) -> dict[str, float]:
-    """The grip mind as real processes in lockstep: ticks per wall second, start-up excluded."""
+@dataclass
+class MindRun:
+    """One bounded run of the whole mind as real processes."""
+
+    pacing: str
+    ticks: int
+    rate: float
+    seed: int
+    seconds: float = 0.0  # wall time from the first sensor frame to the last
+    frames: int = 0  # sensor frames seen in that time
+    cpu_s: float = 0.0  # CPU of every process of the mind in that time
+    lag: dict[str, int] = field(default_factory=dict)  # largest tick_lag in each module's health
+    lifted_at: int | None = None  # first tick the simulator's truth says the object is lifted
+    folder: str = ""
+
+    @property
+    def simulated_s(self) -> float:
+        return (self.frames - 1) * 10 / 1000.0 if self.frames > 1 else 0.0
+
+
+def _cpu(pid: int) -> float:
+    """CPU seconds (user + system, all threads) of a live process."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindRun:
+    """Start the Procfile's processes on the grip scenario, run to `ticks`, measure."""
     base = _free_base(len(wiring().processes))
     folder = Path(tempfile.mkdtemp(prefix="lida-bench-"))
     env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_")}
     env.update(
-        LIDA_PACING="lockstep", LIDA_TICKS=str(ticks), LIDA_ZENOH_PORT=str(base), LIDA_AGENT="bench",
-        LIDA_RECORDING=str(folder / "bench.mcap"), PYTHONPATH=str(ROOT), LIDA_LOG_LEVEL="WARNING",
+        LIDA_PACING=pacing, LIDA_TICKS=str(ticks), LIDA_ZENOH_PORT=str(base), LIDA_AGENT="bench",
+        LIDA_RATE=str(rate), LIDA_SEED=str(seed), LIDA_RECORDING=str(folder / "bench.mcap"),
+        LIDA_STORE=str(folder / "store"), PYTHONPATH=str(ROOT), LIDA_LOG_LEVEL="WARNING",
     )
-    settings = from_env(env)
-    marks: list[float] = []
-    session = open_session(settings, "bench", wiring().processes)
-    sub = session.declare_subscriber(
-        "lida/bench/sim/watermark", lambda s: marks.append(time.perf_counter())
-    )
-    procs = []
+    run = MindRun(pacing, ticks, rate, seed, folder=str(folder))
+    frames: list[float] = []
+    session = open_session(from_env(env), "bench", wiring().processes)
+    sub = session.declare_subscriber("lida/bench/sim/sensors", lambda _s: frames.append(time.perf_counter()))
+    procs = {}
     for line in (ROOT / "Procfile").read_text().splitlines():
         name, _, command = line.partition(":")
         if command.strip():
             argv = [word for word in command.split() if word != "exec"]
             argv[0] = sys.executable
             log = open(folder / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
-            procs.append(subprocess.Popen(argv, env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT))
+            procs[name] = subprocess.Popen(argv, env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
     try:
-        sim = next(p for p in procs if "sim.main" in p.args)
-        sim.wait(timeout=max(120, ticks / 20))
+        run.cpu_s = _measure(procs, frames, timeout=max(120.0, ticks / 20))
     finally:
-        for p in procs:
+        for p in procs.values():
             if p.poll() is None:
                 p.terminate()
-        for p in procs:
+        for p in procs.values():
             p.wait(10)
         sub.undeclare()
         session.close()
-    if len(marks) < 2:
+    if len(frames) < 2:
         raise RuntimeError(f"the mind did not run; logs in {folder}")
-    elapsed = marks[-1] - marks[0]
-    return {"ticks": ticks, "seconds": elapsed, "ticks_per_s": ticks / elapsed, "logs": str(folder)}
+    run.seconds, run.frames = frames[-1] - frames[0], len(frames)
+    run.lag, run.lifted_at = _from_recording(folder / "bench.mcap")
+    return run
 
 
-def in_process(ticks: int) -> dict[str, float]:
-    """The same cores, wired the same way, stepped in one process without Zenoh."""
+def _measure(procs: dict[str, subprocess.Popen], frames: list[float], timeout: float) -> float:
+    """CPU of every process from the first frame to the simulator's exit."""
+    sim = procs["sim"]
+    deadline = time.monotonic() + timeout
+    while not frames and sim.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    first = {name: _cpu(p.pid) for name, p in procs.items() if p.poll() is None}
+    last = dict(first)
+    while sim.poll() is None and time.monotonic() < deadline:
+        last["sim"] = _cpu(sim.pid)
+        time.sleep(0.05)
+    if sim.poll() is None:
+        raise RuntimeError("the simulator did not finish in time")
+    for name, p in procs.items():
+        if name != "sim" and p.poll() is None:
+            last[name] = _cpu(p.pid)
+    return sum(last[n] - first[n] for n in first)
+
+
+def _from_recording(path: Path) -> tuple[dict[str, int], int | None]:
+    """Each module's largest health tick_lag (the last report excepted: it is sent at stop) and the lift."""
+    from recorder.reader import read as read_recording
+
+    lags: dict[str, list[int]] = {}
+    lifted = None
+    for rec in read_recording(path):
+        module, channel = rec.topic.split("/")[2:4]
+        if channel == "health":
+            lags.setdefault(module, []).append(int(rec.message.body["tick_lag"]))
+        elif channel == "truth" and lifted is None and rec.message.body.get("object_lifted"):
+            lifted = rec.message.tick
+    return {m: max(v[:-1] or [0]) for m, v in sorted(lags.items())}, lifted
+
+
+def in_process(ticks: int) -> dict[str, Any]:
+    """The same cores, wired the same way, stepped in one process without Zenoh; each core's cost."""
     settings = from_env({k: v for k, v in os.environ.items() if not k.startswith("LIDA_")})
     mind = InProcessMind.build(wiring(), read(settings.scenario_file()), seed=0)
+    spent: Counter[str] = Counter()
+    steps: Counter[str] = Counter()
+    for name, core in mind.cores.items():
+        core.step = _timed(core.step, name, spent, steps)  # type: ignore[method-assign]
     start = time.perf_counter()
     mind.run(ticks)
     elapsed = time.perf_counter() - start
-    return {"ticks": ticks, "seconds": elapsed, "ticks_per_s": ticks / elapsed}
+    per_step = {name: spent[name] / steps[name] * 1e6 for name in mind.cores if steps[name]}
+    return {"ticks": ticks, "seconds": elapsed, "ticks_per_s": ticks / elapsed, "us_per_step": per_step}
+
+
+def _timed(step: Any, name: str, spent: Counter[str], steps: Counter[str]) -> Any:
+    def timed(tick: int, inputs: Any) -> Any:
+        start = time.perf_counter()
+        out = step(tick, inputs)
+        spent[name] += time.perf_counter() - start
+        steps[name] += 1
+        return out
+
+    return timed
+
+
+class CpuHog:
+    """A CPU-bound process beside the mind (for the loaded-machine figures)."""
+
+    def __enter__(self) -> CpuHog:
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.proc.kill()
+        self.proc.wait()
+
+
+def reliability(runs: int, ticks: int, hog: bool) -> list[MindRun]:
+    """The realtime grip with seeds 1..runs: each run's lift tick and largest lag."""
+    results = []
+    for seed in range(1, runs + 1):
+        if hog:
+            with CpuHog():
+                run = run_mind("realtime", ticks, seed=seed)
+        else:
+            run = run_mind("realtime", ticks, seed=seed)
+        results.append(run)
+        lifted = f"lifted at tick {run.lifted_at}" if run.lifted_at is not None else "NOT LIFTED"
+        print(f"  seed {seed:2d}: {lifted}, largest lag {max(run.lag.values(), default=0)} ticks", flush=True)
+    return results
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run the three measurements and print them."""
+    """Run the measurements, print them, and write them as JSON if asked."""
+    report: dict[str, Any] = {}
+    if args.reliability:
+        return _main_reliability(args, report)
     print(f"one-hop latency over Zenoh on loopback ({args.messages} messages, encode+decode+validate included)")
-    lat = latency(args.messages)
+    lat = report["latency"] = latency(args.messages)
     print(f"  p50 {lat['p50_us']:.0f} us   p99 {lat['p99_us']:.0f} us   lost {lat['lost']}")
     print(f"whole mind, lockstep, grip scenario, {args.ticks} ticks, {len(wiring().processes)} processes")
-    dist = whole_mind(args.ticks)
-    print(f"  {dist['ticks_per_s']:.0f} ticks/s ({dist['seconds']:.1f} s)")
+    dist = run_mind("lockstep", args.ticks)
+    report["lockstep"] = {**asdict(dist), "ticks_per_s": dist.simulated_s * 1000 / dist.seconds}
+    print(f"  {report['lockstep']['ticks_per_s']:.0f} ticks/s ({dist.seconds:.1f} s), {dist.cpu_s:.1f} CPU-s")
     print("the same cores in one process, no Zenoh")
-    local = in_process(args.ticks)
-    print(f"  {local['ticks_per_s']:.0f} ticks/s ({local['seconds']:.1f} s)")
-    print(f"ratio distributed / in-process: {dist['ticks_per_s'] / local['ticks_per_s']:.2f}")
+    local = report["in_process"] = in_process(args.ticks)
+    print(f"  {local['ticks_per_s']:.0f} ticks/s ({local['seconds']:.1f} s); per step: "
+          + ", ".join(f"{n} {us:.0f} us" for n, us in local["us_per_step"].items()))
+    ratio = report["ratio"] = report["lockstep"]["ticks_per_s"] / local["ticks_per_s"]
+    print(f"ratio distributed / in-process: {ratio:.2f}")
+    for rate in (1.0, 5.0):
+        ticks = int(args.realtime_s * 1000 * rate)
+        run = run_mind("realtime", ticks, rate=rate)
+        cpu = run.cpu_s / run.simulated_s
+        report[f"realtime_rate_{rate:g}"] = {**asdict(run), "cpu_per_simulated_s": cpu}
+        print(f"whole mind, realtime, LIDA_RATE={rate:g}, {ticks} ticks: {cpu:.2f} CPU-s per simulated s; "
+              f"largest tick lag " + ", ".join(f"{m} {lag}" for m, lag in run.lag.items()))
+    _write(args, report)
     return 0
+
+
+def _main_reliability(args: argparse.Namespace, report: dict[str, Any]) -> int:
+    for hog in (False, True) if args.hog else (False,):
+        label = "beside a CPU-bound process" if hog else "on a quiet machine"
+        print(f"realtime grip, {args.reliability} runs of {args.reliability_ticks} ticks, {label}")
+        runs = reliability(args.reliability, args.reliability_ticks, hog)
+        lifted = sum(r.lifted_at is not None for r in runs)
+        worst = max((max(r.lag.values(), default=0) for r in runs), default=0)
+        print(f"  lifted in {lifted} of {len(runs)}; largest lag in any module {worst} ticks")
+        report["loaded" if hog else "quiet"] = {"lifted": lifted, "runs": [asdict(r) for r in runs]}
+    _write(args, report)
+    return 0
+
+
+def _write(args: argparse.Namespace, report: dict[str, Any]) -> None:
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2, default=str))
+        print(f"wrote {args.json}")

@@ -160,9 +160,15 @@ def parser() -> argparse.ArgumentParser:
     mend.add_argument("file")
     mend.add_argument("out")
     mend.set_defaults(func=_recover)
-    bench = sub.add_parser("bench", help="measure one-hop latency and whole-mind lockstep speed")
-    bench.add_argument("--ticks", type=int, default=2000, help="ticks of the grip scenario to run (default 2000)")
+    bench = sub.add_parser("bench", help="measure latency, lockstep speed, realtime CPU and lag, realtime reliability")
+    bench.add_argument("--ticks", type=int, default=5000, help="lockstep ticks of the grip scenario (default 5000)")
     bench.add_argument("--messages", type=int, default=2000, help="messages for the latency test (default 2000)")
+    bench.add_argument("--realtime-s", type=float, default=10.0, help="simulated seconds of each realtime run")
+    bench.add_argument("--reliability", type=int, default=0, metavar="N",
+                       help="instead: N realtime grips (seeds 1..N) and how many lift")
+    bench.add_argument("--reliability-ticks", type=int, default=4000, help="ticks of each reliability run")
+    bench.add_argument("--hog", action="store_true", help="with --reliability: again beside a CPU-bound process")
+    bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     bench.set_defaults(func=_bench)
     return p
 

@@ -447,7 +447,10 @@ class Shell:
         return tick - (tick - phase) % period
 
     def _lag(self, newest: int) -> int:
-        """How many ticks the last step is behind the newest scheduled tick the module has seen come."""
-        if newest < 0 or self._last_tick < 0:
+        """How many ticks the last step is behind the latest scheduled tick before the newest one seen.
+
+        A tick that has only just come is not late: a module on time reports 0, one a step behind its period.
+        """
+        if newest < 1 or self._last_tick < 0:
             return 0
-        return max(0, self._latest_due(newest) - self._last_tick)
+        return max(0, self._latest_due(newest - 1) - self._last_tick)

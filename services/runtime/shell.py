@@ -425,6 +425,8 @@ class Shell:
         self._next_health = time.monotonic() + HEALTH_PERIOD_S
         c = self.counters
         newest = max(self._newest, self._clock.now(time.monotonic()))
+        if self.settings.ticks > 0:
+            newest = min(newest, self.settings.ticks + 1)  # nothing past the end is due
         body = {
             "pacing": self.settings.pacing,
             "tick": self._last_tick,

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import random
 import socket
 import statistics
 import subprocess
@@ -40,10 +41,18 @@ BENCH_PROCESSES = ["bench_ping", "bench_echo"]
 
 
 def _free_base(count: int) -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        base = s.getsockname()[1]
-    return base if base + count < 65000 else 20000
+    """A base with `count` consecutive free ports, below the ephemeral range outgoing connections use."""
+    rng = random.Random()
+    for _ in range(200):
+        base = rng.randrange(20000, 32000 - count)
+        try:
+            for port in range(base, base + count):
+                with socket.socket() as probe:
+                    probe.bind(("127.0.0.1", port))
+        except OSError:
+            continue
+        return base
+    raise RuntimeError("no free range of ports for the benchmark")
 
 
 def echo_main(port_base: int) -> None:
@@ -160,6 +169,8 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindR
             procs[name] = subprocess.Popen(argv, env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
     try:
         run.cpu_s = _measure(procs, frames, timeout=max(120.0, ticks / 20))
+    except RuntimeError as exc:
+        raise RuntimeError(f"{exc} (logs in {folder})") from None
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -185,6 +196,9 @@ def _measure(procs: dict[str, subprocess.Popen], frames: list[float], timeout: f
     last = dict(first)
     while sim.poll() is None and time.monotonic() < deadline:
         last["sim"] = _cpu(sim.pid)
+        failed = [name for name, p in procs.items() if p.poll() not in (None, 0)]
+        if failed:
+            raise RuntimeError(f"{', '.join(failed)} exited with an error; see its log")
         time.sleep(0.05)
     if sim.poll() is None:
         raise RuntimeError("the simulator did not finish in time")

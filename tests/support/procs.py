@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -13,23 +14,21 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def free_port_base(count: int) -> int:
-    """A base port with `count` consecutive free ports (best effort, loopback)."""
-    for _ in range(50):
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            base = s.getsockname()[1]
-        if base + count >= 65535:
-            continue
-        ok = True
-        for port in range(base, base + count):
-            with socket.socket() as probe:
-                try:
+    """A base port with `count` consecutive free ports on loopback, below the ephemeral range.
+
+    Outgoing connections take ephemeral ports (32768 and up here), so a listener chosen there
+    can collide with one opened a moment later; 20000-32000 is left to listeners.
+    """
+    rng = random.Random()
+    for _ in range(200):
+        base = rng.randrange(20000, 32000 - count)
+        try:
+            for port in range(base, base + count):
+                with socket.socket() as probe:
                     probe.bind(("127.0.0.1", port))
-                except OSError:
-                    ok = False
-                    break
-        if ok:
-            return base
+        except OSError:
+            continue
+        return base
     raise RuntimeError("no free port range")
 
 

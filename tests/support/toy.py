@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 from services.runtime import Core, Inputs, ModuleParams, Outputs
@@ -37,10 +38,11 @@ class TickCore(Core):
 
 @dataclass(frozen=True)
 class EchoParams(ModuleParams):
-    """The toy consumer."""
+    """The toy consumer; `busy_ms` makes each step take that long (a module too slow for realtime)."""
 
     period: int = 2
     phase: int = 1
+    busy_ms: float = 0.0
 
 
 class EchoCore(Core):
@@ -49,6 +51,10 @@ class EchoCore(Core):
     Params = EchoParams
 
     def step(self, tick: int, inputs: Inputs) -> Outputs:
+        if self.params.busy_ms:  # a test double standing for heavy cognition, not a clock read by cognition
+            end = time.perf_counter() + self.params.busy_ms / 1000.0
+            while time.perf_counter() < end:
+                pass
         bodies = [{"values": {"n": m.body["features"]["n"], "at": float(tick)}} for m in inputs.get("ticks", [])]
         return {"echo": bodies} if bodies else {}
 

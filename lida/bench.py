@@ -15,8 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
-import socket
 import statistics
 import subprocess
 import sys
@@ -35,24 +33,9 @@ from services.runtime.inprocess import InProcessMind
 from services.runtime.paths import ROOT
 from services.runtime.schemas import registry
 from services.runtime.wiring import wiring
-from services.runtime.zenoh_session import open_session
+from services.runtime.zenoh_session import free_port_base, open_session
 
 BENCH_PROCESSES = ["bench_ping", "bench_echo"]
-
-
-def _free_base(count: int) -> int:
-    """A base with `count` consecutive free ports, below the ephemeral range outgoing connections use."""
-    rng = random.Random()
-    for _ in range(200):
-        base = rng.randrange(20000, 32000 - count)
-        try:
-            for port in range(base, base + count):
-                with socket.socket() as probe:
-                    probe.bind(("127.0.0.1", port))
-        except OSError:
-            continue
-        return base
-    raise RuntimeError("no free range of ports for the benchmark")
 
 
 def echo_main(port_base: int) -> None:
@@ -77,7 +60,7 @@ def echo_main(port_base: int) -> None:
 
 def latency(messages: int) -> dict[str, float]:
     """One-hop latency (half the round trip), in microseconds."""
-    base = _free_base(2)
+    base = free_port_base(2)
     code = f"from lida.bench import echo_main; echo_main({base})"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, env=env, cwd=ROOT)
@@ -147,7 +130,7 @@ def _cpu(pid: int) -> float:
 
 def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindRun:
     """Start the Procfile's processes on the grip scenario, run to `ticks`, measure."""
-    base = _free_base(len(wiring().processes))
+    base = free_port_base(len(wiring().processes))
     folder = Path(tempfile.mkdtemp(prefix="lida-bench-"))
     env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_")}
     env.update(

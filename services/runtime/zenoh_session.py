@@ -10,10 +10,31 @@ mode, routers, TLS and access control for deployments over several machines.
 from __future__ import annotations
 
 import json
+import random
+import socket
 
 import zenoh
 
 from .settings import Settings
+
+
+def free_port_base(count: int) -> int:
+    """A base with `count` consecutive free ports on loopback (for tests and benchmarks of whole minds).
+
+    It stays below the ephemeral range (32768 and up on Linux): an outgoing connection takes an
+    ephemeral port, so a listener chosen there can collide with one opened a moment later.
+    """
+    rng = random.Random()
+    for _ in range(200):
+        base = rng.randrange(20000, 32000 - count)
+        try:
+            for port in range(base, base + count):
+                with socket.socket() as probe:
+                    probe.bind(("127.0.0.1", port))
+        except OSError:
+            continue
+        return base
+    raise RuntimeError(f"no {count} consecutive free ports between 20000 and 32000")
 
 
 def mesh_ports(settings: Settings, names: list[str]) -> dict[str, int]:

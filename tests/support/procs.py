@@ -3,33 +3,14 @@
 from __future__ import annotations
 
 import os
-import random
 import signal
-import socket
 import subprocess
 import sys
 from pathlib import Path
 
+from services.runtime.zenoh_session import free_port_base  # noqa: F401 - the tests take it from here
+
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def free_port_base(count: int) -> int:
-    """A base port with `count` consecutive free ports on loopback, below the ephemeral range.
-
-    Outgoing connections take ephemeral ports (32768 and up here), so a listener chosen there
-    can collide with one opened a moment later; 20000-32000 is left to listeners.
-    """
-    rng = random.Random()
-    for _ in range(200):
-        base = rng.randrange(20000, 32000 - count)
-        try:
-            for port in range(base, base + count):
-                with socket.socket() as probe:
-                    probe.bind(("127.0.0.1", port))
-        except OSError:
-            continue
-        return base
-    raise RuntimeError("no free port range")
 
 
 def mind_env(port_base: int, **extra: str) -> dict[str, str]:

@@ -189,6 +189,7 @@ class GripWorld:
         self._tip_sites = (m.site("tip_left").id, m.site("tip_right").id)
         self._grip_site = m.site("grip_center").id
         self._joint3_id = m.joint("joint3").id
+        self._base_id = m.body("base").id
         object_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_GEOM)
         size = m.geom_size[object_geom]
         self._object_size = (float(2 * size[1]), float(2 * size[2])) if object_geom >= 0 else None
@@ -384,6 +385,7 @@ class GripWorld:
             "tips": [site_xpos[s].tolist() for s in self._tip_sites],
             "hand": site_xpos[self._grip_site].tolist(),
             "joint3": d.xanchor[self._joint3_id].tolist(),
+            "base": d.xpos[self._base_id].tolist(),
             "aperture": self.aperture(),
             "object": None,
             "object_rise": 0.0,

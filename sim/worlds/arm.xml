@@ -56,10 +56,32 @@
   </default>
 
   <worldbody>
-    <!-- Robot base: fixed to the floor (no joint between it and the world). -->
+    <!-- Robot base: a wheeled platform (the youBot's, 20 kg) standing on the floor,
+         free to roll along x, the arm's plane (the arm's forces have no y component,
+         so nothing turns it or pushes it sideways).  Nothing holds it in place but its
+         wheels: they start rolling once the horizontal push exceeds their dry friction
+         (frictionloss 10 N: a rolling resistance of about 0.05 x its weight with the
+         arm's, for wheels whose rollers and geared motors turn with it), and roll
+         against a light drag (damping 40 N s/m, time constant 0.5 s, a few tenths of a
+         newton at the few cm/s it reaches).  The arm's reactions reach it through
+         joint0: those of its own accelerations and of the hand's contacts with the
+         floor and the object, so its position changes slightly during a grip, and
+         from trial to trial.  The platform clears the floor; the wheels (drawn only)
+         carry it.  A trial starts wherever the last one left it. -->
     <body name="base" childclass="youbot" pos="0 0 0">
-      <geom name="base_platform" type="box" pos="-0.1 0 0.06" size="0.15 0.12 0.06"
+      <joint name="base_x" type="slide" axis="1 0 0" armature="0" damping="40"
+             frictionloss="10"/>
+      <inertial pos="-0.1 0 0.07" mass="20" diaginertia="0.15 0.2 0.3"/>
+      <geom name="base_platform" type="box" pos="-0.1 0 0.075" size="0.15 0.12 0.045"
             rgba="0.3 0.3 0.3 1"/>
+      <geom name="wheel_fl" class="youbot_visual" type="cylinder" pos="0.0 0.135 0.03"
+            quat="0.7071068 0.7071068 0 0" size="0.03 0.012" rgba="0.1 0.1 0.1 1"/>
+      <geom name="wheel_fr" class="youbot_visual" type="cylinder" pos="0.0 -0.135 0.03"
+            quat="0.7071068 0.7071068 0 0" size="0.03 0.012" rgba="0.1 0.1 0.1 1"/>
+      <geom name="wheel_bl" class="youbot_visual" type="cylinder" pos="-0.2 0.135 0.03"
+            quat="0.7071068 0.7071068 0 0" size="0.03 0.012" rgba="0.1 0.1 0.1 1"/>
+      <geom name="wheel_br" class="youbot_visual" type="cylinder" pos="-0.2 -0.135 0.03"
+            quat="0.7071068 0.7071068 0 0" size="0.03 0.012" rgba="0.1 0.1 0.1 1"/>
       <body name="arm0" pos="0 0 0.12">
         <joint name="joint0" class="youbot_fixed" axis="0 0 1"/>
         <geom name="arm0_geom" type="cylinder" pos="0 0 0.05" size="0.045 0.05" mass="0.5"/>

@@ -89,6 +89,7 @@ def reference_truth(world: GripWorld) -> dict[str, Any]:
         "tips": [[float(x) for x in d.site_xpos[m.site(s).id]] for s in ("tip_left", "tip_right")],
         "hand": [float(x) for x in d.site_xpos[m.site("grip_center").id]],
         "joint3": [float(x) for x in d.xanchor[m.joint("joint3").id]],
+        "base": [float(x) for x in d.xpos[m.body("base").id]],
         "aperture": float(sum(qpos[m.jnt_qposadr[m.joint(j).id]] for j in ("finger_left", "finger_right"))),
         "object": None,
         "object_rise": 0.0,

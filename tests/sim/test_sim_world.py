@@ -245,3 +245,44 @@ def test_vision_reports_the_object_size_and_distance() -> None:
     assert seen["width"] == pytest.approx(0.04)
     assert 0.0 < seen["distance"] < 0.2
     assert GripWorld(WORLDS_DIR / "grip_none.xml").sensors()["vision"]["objects"] == []
+
+
+def test_the_base_rolls_only_when_pushed_harder_than_its_wheels_hold() -> None:
+    """The base stands on the floor on a joint along x: dry friction holds it, a harder push moves it."""
+    w = GripWorld(WORLDS_DIR / "grip.xml")
+    m, d = w.model, w.data
+    joint = m.joint("base_x")
+    assert joint.type == mujoco.mjtJoint.mjJNT_SLIDE and list(joint.axis) == [1.0, 0.0, 0.0]
+    hold = float(m.dof_frictionloss[joint.dofadr[0]])
+    assert hold > 0.0 and m.dof_damping[joint.dofadr[0]] > 0.0
+    base = m.body("base").id
+    start = w.truth()["base"]
+    assert start == pytest.approx([0.0, 0.0, 0.0])
+    d.xfrc_applied[base, 0] = 0.5 * hold  # held by its wheels
+    for _ in range(200):
+        w.step()
+    assert w.truth()["base"][0] == pytest.approx(0.0, abs=2e-4)
+    d.xfrc_applied[base, 0] = -3.0 * hold  # rolls back
+    for _ in range(200):
+        w.step()
+    moved = w.truth()["base"]
+    assert moved[0] < -0.005 and moved[1:] == pytest.approx([0.0, 0.0], abs=1e-9)  # only along x, on the floor
+    d.xfrc_applied[base, 0] = 0.0
+    for _ in range(300):
+        w.step()
+    stopped = w.truth()["base"][0]
+    for _ in range(100):
+        w.step()
+    assert w.truth()["base"][0] == pytest.approx(stopped, abs=1e-5)  # friction stops it where it got to
+
+
+def test_the_object_goes_back_exactly_where_it_was_and_the_base_stays() -> None:
+    """The experimenter puts the object back at the same place of the world; the base is not reset."""
+    w = GripWorld(WORLDS_DIR / "grip.xml")
+    place = w.truth()["object"]
+    w.take_object_away()
+    w.data.qpos[w.model.jnt_qposadr[w.model.joint("base_x").id]] = -0.004  # the base rolled back 4 mm
+    w.replace_object()
+    truth = w.truth()
+    assert truth["object"] == place  # exactly, not within a tolerance
+    assert truth["base"][0] == pytest.approx(-0.004)

@@ -2,8 +2,8 @@
 
 It is the one process the others wait for: it subscribes first and only then
 declares its liveliness token, so by the time any module publishes, the recording
-misses nothing. The Zenoh callback only queues (never blocks the network threads,
-counts what a full queue drops); the main thread does all decoding and writing.
+misses nothing. Zenoh queues what arrives in its own FIFO (no Python on its network
+threads); the main thread takes it in batches and does all decoding and writing.
 On SIGTERM/SIGINT it keeps listening 0.3 s for messages still in flight, drains,
 writes the summary and exits 0, well inside honcho's 5 s before SIGKILL.
 """
@@ -17,7 +17,6 @@ import signal
 import sys
 import threading
 import time
-from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
 from types import FrameType
@@ -36,63 +35,35 @@ log = logging.getLogger("recorder")
 
 QUEUE_SIZE = 200_000
 GRACE_S = 0.3
-DRAIN_LIMIT_S = 3.0
-POLL_S = 0.05
-Item = tuple[str, bytes, int]
+DRAIN_S = 0.005
 
 
-class Inbox:
-    """What the Zenoh callback hands the main thread: (key, payload, receive time ns).
+class Receiver:
+    """The recorder's one subscription, on lida/<agent>/**.
 
-    A deque (appends and pops are atomic) with a condition the main thread sleeps
-    on only while the deque is empty: the callback takes the lock just to wake a
-    sleeping main thread, and the main thread takes whole batches without a lock
-    per item.
+    Zenoh keeps the samples in its own FIFO (no Python runs on its network threads, so they
+    never wait for the interpreter), and the main thread takes everything queued every
+    `DRAIN_S`, stamping the batch with the time it took it (the log time is at most that much
+    after the arrival). A full FIFO holds the network thread back rather than losing a
+    message: publishers block (lockstep needs everything) and nothing is dropped here.
     """
 
-    def __init__(self, size: int = QUEUE_SIZE) -> None:
-        self.items: deque[Item] = deque()
-        self.size = size
-        self.dropped = 0
-        self.accepting = True
-        self._ready = threading.Condition(threading.Lock())
-        self._sleeping = False
+    def __init__(self, session: zenoh.Session, key: str, capacity: int = QUEUE_SIZE) -> None:
+        self._subscriber = session.declare_subscriber(key, zenoh.handlers.FifoChannel(capacity))
 
-    def __len__(self) -> int:
-        return len(self.items)
-
-    def __call__(self, sample: zenoh.Sample) -> None:
-        """Runs on a Zenoh thread: stamp, queue or count the drop; never block (but to wake the main thread)."""
-        if not self.accepting:
-            return
-        if 0 < self.size <= len(self.items):  # size <= 0: unbounded, as queue.Queue's maxsize
-            self.dropped += 1
-            return
-        self.items.append((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
-        if self._sleeping:
-            with self._ready:
-                self._ready.notify()
-
-    def drain(self, writer: RecordingWriter, timeout: float, batch: int = 5000) -> int:
-        """Write what is queued (waiting up to `timeout` for the first item); the count written."""
-        items = self.items
-        if not items and timeout > 0.0:
-            with self._ready:
-                self._sleeping = True  # set before looking again: a put from now on wakes us
-                if not items:
-                    self._ready.wait(timeout)
-                self._sleeping = False
-        write = writer.write
-        pop = items.popleft
+    def drain(self, writer: RecordingWriter) -> int:
+        """Write everything queued now; the count written."""
+        now = time.time_ns()
+        take, write = self._subscriber.try_recv, writer.write
         count = 0
-        while count < batch:
-            try:
-                item = pop()
-            except IndexError:
-                break
-            write(*item)
+        while (sample := take()) is not None:
+            write(str(sample.key_expr), sample.payload.to_bytes(), now)
             count += 1
         return count
+
+    def close(self) -> None:
+        """Stop receiving (drain first: what is still queued is gone after this)."""
+        self._subscriber.undeclare()
 
 
 def pin_cpus(cpus: Iterable[int]) -> None:
@@ -166,40 +137,32 @@ def record(settings: Settings, stop: Stop) -> RecordingWriter:
     """Record until stopped; returns the closed writer (for its counts)."""
     path = settings.recording_path()
     path.parent.mkdir(parents=True, exist_ok=True)
-    inbox = Inbox()
     names = wiring(settings.mind_path()).names + ["recorder"]
     session = open_session(settings, "recorder", names)
     try:
         with RecordingWriter(path, run_metadata(settings)) as writer:
             log.info("recording %s/** to %s", settings.prefix, path)
-            subscriber = session.declare_subscriber(f"{settings.prefix}/**", inbox)
+            receiver = Receiver(session, f"{settings.prefix}/**")
             token = session.liveliness().declare_token(f"{settings.prefix}/alive/recorder")
-            while not stop.event.is_set():
-                inbox.drain(writer, POLL_S)
+            while not stop.event.wait(DRAIN_S):
+                receiver.drain(writer)
                 writer.flush_if_due()
             log.info("%s: finishing the recording", stop.signal)
-            _finish(inbox, writer)
-            subscriber.undeclare()
+            _finish(receiver, writer)
             token.undeclare()
-            writer.add_dropped(inbox.dropped)
     finally:
         session.close()
     return writer
 
 
-def _finish(inbox: Inbox, writer: RecordingWriter) -> None:
-    """Keep receiving for the grace period, then stop accepting and drain (bounded)."""
+def _finish(receiver: Receiver, writer: RecordingWriter) -> None:
+    """Keep receiving for the grace period (messages still in flight), then stop and write the rest."""
     grace_end = time.monotonic() + GRACE_S
     while time.monotonic() < grace_end:
-        inbox.drain(writer, min(POLL_S, max(0.0, grace_end - time.monotonic())))
-    inbox.accepting = False
-    drain_end = time.monotonic() + DRAIN_LIMIT_S
-    while time.monotonic() < drain_end and inbox.drain(writer, 0.0):
-        pass
-    left = len(inbox)
-    if left:
-        log.warning("gave up draining: %d queued messages not recorded", left)
-        inbox.dropped += left
+        time.sleep(DRAIN_S)
+        receiver.drain(writer)
+    receiver.drain(writer)
+    receiver.close()
 
 
 def main() -> int:

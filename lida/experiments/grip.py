@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from . import paths as scene
 from .measures import GripTrace, aperture_at_close, grip_trace, max_aperture_before_close
 from .runner import Condition, Run, run_all
 
@@ -38,8 +39,10 @@ TRIAL_TICKS = 1800  # a grip (about 1.65 s, with its 1 s hold) before the experi
 
 def conditions(size: Size, seed: int = 0) -> list[Condition]:
     """Every run of the experiment."""
-    # The experimenter puts the object back within 5 mm of its place after each grip.
-    protocol = {"enabled": True, "hold_ticks": 1000, "placement_jitter": 0.005}
+    # Fig. 12: after each grip the experimenter puts the object back exactly where it was (no jitter)
+    # and leaves the robot where it is: its base rolls when the arm's reactions push it (arm.xml), so
+    # the trials differ only by what the physics did to the base (line 918).
+    protocol = {"enabled": True, "hold_ticks": 1000, "placement_jitter": 0.0}
     trials = {"sim": {"trials": protocol}, "sms": {"restart": True}}
     runs = [Condition("fig12_consecutive", trials, ticks=700 + size.consecutive * TRIAL_TICKS, seed=seed)]
     for world in ("pedestal", "barrier", "small"):
@@ -70,13 +73,6 @@ def _trials(trace: GripTrace, trial_of: list[int]) -> list[tuple[list[float], li
     return [out[k] for k in sorted(out)]
 
 
-def _trial_index(recording: Path) -> list[int]:
-    from recorder.reader import in_tick_order
-
-    truths = [m for m in in_tick_order(recording) if m.key.endswith("/sim/truth")]
-    return [int(m.body.get("trial", 0)) for m in truths]
-
-
 def _plot_paths(ax, paths: list[tuple[list[float], list[float]]], title: str) -> None:  # noqa: ANN001
     for xs, zs in paths:
         ax.plot(xs, zs, lw=0.9)
@@ -85,6 +81,100 @@ def _plot_paths(ax, paths: list[tuple[list[float], list[float]]], title: str) ->
     ax.set_ylabel("height of the gripper tips (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
+
+
+#: What each single-run figure marks on its path: (label, the arm module that marks it, or "held" for the
+#: grip; where the label goes, in points from the mark).
+_MARKS: dict[str, list[tuple[str, str, tuple[int, int]]]] = {
+    "world_pedestal": [("b: touches the ground", "bounce", (-40, -18)),
+                       ("c: meets the pedestal: uncrash", "uncrash", (10, -14)),
+                       ("over it", "over", (-42, 2)), ("e: grips", "held", (8, 4))],
+    "world_barrier": [("touches the barrier's top", "bounce", (8, 4)), ("e: grips", "held", (8, 4))],
+    "world_small": [("touches the ground", "bounce", (8, 4)), ("grips", "held", (8, 4))],
+    "world_none": [("a", "descend", (8, 4)), ("touches the ground", "bounce", (8, 4)),
+                   ("c: stuck (egypt)", "egypt", (-80, 16)), ("retracted (hoist, home)", "hoist", (-30, 36))],
+}
+_OFFSETS = {"a": (-16, 8), "b": (-14, -16), "c": (2, -16), "d": (-16, 8), "e": (8, 4)}
+
+
+def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
+    """Fig. 12 on `ax`: the trials' paths over the box and the floor, points a-e where they were measured."""
+    truths = scene.truths(run.recording)
+    completed = max(truths.trial) if truths.trial else 0
+    ranges = scene.trial_ranges(truths.trial, trace.ticks)
+    shown = [k for k in sorted(ranges) if k < completed][:grips]  # whole trials only, as many as asked
+    fixed, thing = scene.scenery(run.condition.overlay)
+    box = "the box (2.5 cm deep, 8 cm tall; the fingers close on its sides), put back in place"
+    scene.draw_scenery(ax, fixed, thing, object_label=box)
+    _plot_paths(ax, _trials(trace, truths.trial)[: len(shown)], "")
+    at: dict[str, list[tuple[float, float]]] = {letter: [] for letter, _ in scene.POINTS}
+    for k in shown:
+        for letter, tick in scene.points(trace, *ranges[k]).items():
+            at[letter].append(scene.tip_at(trace, tick))
+    for letter, _ in scene.POINTS:
+        if at[letter]:
+            ax.plot([p[0] for p in at[letter]], [p[1] for p in at[letter]], ".", color="k", ms=2.5, zorder=4)
+            mean = (float(np.mean([p[0] for p in at[letter]])), float(np.mean([p[1] for p in at[letter]])))
+            scene.mark(ax, mean, letter, _OFFSETS[letter])
+    starts = [next(b for b, k in zip(truths.base_x, truths.trial, strict=True) if k == trial) for trial in shown]
+    bases = [b for b in truths.base_x if b is not None]
+    travel = round(max(bases) - min(bases), 5) if bases else None
+    grip_x, grip_z = [p[0] for p in at["e"]], [p[1] for p in at["e"]]
+    sd_x, sd_z = scene.spread(grip_x), scene.spread(grip_z)
+    jitter = run.condition.overlay["sim"]["trials"]["placement_jitter"]
+    ax.set_title(f"Fig. 12: {len(shown)} consecutive grips, composite tip trajectories", fontsize=9)
+    key = "\n".join(f"{letter}: {meaning}" for letter, meaning in scene.POINTS)
+    ax.text(1.03, 1.0, key, transform=ax.transAxes, va="top", fontsize=8)
+
+    def mm(v: float | None) -> str:
+        return "-" if v is None else f"{v * 1000:.2f}"
+
+    note = (f"object put back {'exactly in place' if not jitter else f'within {jitter * 1000:.0f} mm'}; "
+            f"the base rolled {mm(travel)} mm over the run\n"
+            f"grips (e) spread: sd x {mm(sd_x)} mm, z {mm(sd_z)} mm")
+    ax.text(1.03, 0.0, note, transform=ax.transAxes, va="bottom", fontsize=8)
+    ax.legend(loc="upper right", fontsize=7)
+    return {
+        "grips_completed": completed,  # in the run; the figure draws the first `trials_plotted`
+        "trials_plotted": len(shown),
+        "placement_jitter_m": jitter,
+        "grip_spread_m": {"x": sd_x, "z": sd_z},  # sd of point e over the trials drawn
+        "start_spread_m": {"x": scene.spread([p[0] for p in at["a"]]), "z": scene.spread([p[1] for p in at["a"]])},
+        "base_x_at_trial_start_m": [None if b is None else round(b, 5) for b in starts],
+        "base_travel_m": travel,  # how far the base rolled over the whole run
+        "points_m": {letter: [round(float(np.mean([p[i] for p in at[letter]])), 4) for i in (0, 1)]
+                     for letter, _ in scene.POINTS if at[letter]},
+        "dissertation": "10 consecutive runs: descend, bounce, skim, lift and extend, grip, hoist home; the agent's "
+                        "position changes slightly between runs (reactive forces), so the trajectories differ",
+    }
+
+
+def _world_panel(ax: Any, trace: GripTrace, condition: Condition, title: str,
+                 compare: GripTrace | None = None) -> None:
+    """One run's path over what stood in its world, with the events that explain it marked."""
+    fixed, thing = scene.scenery(condition.overlay)
+    gone = condition.overlay.get("sim", {}).get("take_away_at", -1)
+    if thing is not None:
+        size = f"{2 * thing.half_x * 100:.1f} cm deep, {2 * thing.half_z * 100:.1f} cm tall"
+        label = f"the object ({size})" if gone < 0 else f"the box, taken away at tick {gone} (the grip had begun)"
+        scene.draw_scenery(ax, fixed, thing, object_label=label, object_style="solid" if gone < 0 else "dashed")
+    else:
+        scene.draw_scenery(ax, fixed, None)
+    if compare is not None:
+        box = scene.Box("box", 0.26, 0.04, 0.0125, 0.04)
+        scene.draw_scenery(ax, [], box, object_label="the 8 cm box, and its grip (dashed)", object_style="dashed")
+        ax.plot(compare.tip_x, compare.tip_z, color="0.55", ls="--", lw=0.8)
+    _plot_paths(ax, [(trace.tip_x, trace.tip_z)], title)
+    after = 0
+    for label, what, offset in _MARKS.get(condition.name, []):
+        if what == "held":
+            tick = next((t for t, h in zip(trace.ticks, trace.held, strict=True) if h and t >= after), None)
+        else:
+            tick = scene.first_module(trace, (what,), after, trace.ticks[-1] if trace.ticks else 0)
+        if tick is not None:
+            scene.mark(ax, scene.tip_at(trace, tick), label, offset)
+            after = tick
+    ax.legend(loc="upper right", fontsize=7)
 
 
 def _skim(trace: GripTrace) -> float:
@@ -114,25 +204,16 @@ def analyse(runs: list[Run], out: Path, grips: int = FULL.consecutive) -> dict[s
     _write_csv(traces, out / "grip_traces.csv")
     summary: dict[str, Any] = {}
 
-    consecutive = traces["fig12_consecutive"]
-    trial_of = _trial_index(runs[0].recording)
-    completed = max(trial_of) if trial_of else 0
-    paths = _trials(consecutive, trial_of)[: min(completed, grips)]  # whole trials only, as many as asked
-    fig, ax = plt.subplots(figsize=(6, 4))
-    _plot_paths(ax, paths, f"Fig. 12: {len(paths)} consecutive grips, composite tip trajectories")
+    runs_by_name = {r.condition.name: r for r in runs}
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    summary["fig12"] = _fig12(ax, traces["fig12_consecutive"], runs_by_name["fig12_consecutive"], grips)
     fig.savefig(out / "fig12_consecutive.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
-    summary["fig12"] = {
-        "grips_completed": completed,  # in the run; the figure draws the first `trials_plotted`
-        "trials_plotted": len(paths),
-        "dissertation": "10 consecutive runs: descend, bounce, skim, lift and extend, grip, hoist home",
-    }
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     for ax, world, label in zip(axes, ("pedestal", "barrier"), ("(a) on a pedestal", "(b) behind a barrier"),
                                 strict=True):
-        t = traces[f"world_{world}"]
-        _plot_paths(ax, [(t.tip_x, t.tip_z)], f"Fig. 13 {label}")
+        _world_panel(ax, traces[f"world_{world}"], conditions_by_name[f"world_{world}"], f"Fig. 13 {label}")
     fig.savefig(out / "fig13_pedestal_barrier.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
     pedestal, barrier = traces["world_pedestal"], traces["world_barrier"]
@@ -146,8 +227,8 @@ def analyse(runs: list[Run], out: Path, grips: int = FULL.consecutive) -> dict[s
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     for ax, world, label in zip(axes, ("small", "none"), ("(a) a small object", "(b) no object"), strict=True):
-        t = traces[f"world_{world}"]
-        _plot_paths(ax, [(t.tip_x, t.tip_z)], f"Fig. 14 {label}")
+        compare = traces["fig15_dorsal"] if world == "small" else None  # the 0.08 m box, on the floor
+        _world_panel(ax, traces[f"world_{world}"], conditions_by_name[f"world_{world}"], f"Fig. 14 {label}", compare)
     fig.savefig(out / "fig14_small_none.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
     small, none, default = traces["world_small"], traces["world_none"], traces["fig15_dorsal"]
@@ -229,7 +310,7 @@ def table(summary: dict[str, Any]) -> str:
     contexts = [f"{v:.4f}" for k, v in f15.items() if "context" in k]
     small, none = summary["fig14"]["small"], summary["fig14"]["none"]
     rows = [
-        ("Fig. 12 consecutive grips", f"{summary['fig12']['grips_completed']} completed", "10 consecutive runs"),
+        ("Fig. 12 consecutive grips", _fig12_row(summary["fig12"]), "10 consecutive runs, positions differ slightly"),
         ("Fig. 13 pedestal", _yes(summary["fig13"]["pedestal"]), "uncrash, over, gripped"),
         ("Fig. 13 barrier", "gripped" if summary["fig13"]["barrier"]["gripped"] else "not gripped", "gripped"),
         ("Fig. 14 small object", f"skims {small['skim_m']} m, grips at {small['grip_height_m']} m "
@@ -250,6 +331,14 @@ def table(summary: dict[str, Any]) -> str:
     lines = [f"{'figure':{width}s}  {'this run':40s}  dissertation", "-" * (width + 60)]
     lines += [f"{a:{width}s}  {b:40s}  {c}" for a, b, c in rows]
     return "\n".join(lines) + "\n"
+
+
+def _fig12_row(f12: dict[str, Any]) -> str:
+    spread, travel = f12.get("grip_spread_m", {}), f12.get("base_travel_m")
+    if spread.get("x") is None or travel is None:
+        return f"{f12['grips_completed']} completed"
+    return (f"{f12['grips_completed']} completed; grip sd x {spread['x'] * 1000:.1f} mm, "
+            f"z {spread['z'] * 1000:.1f} mm; base rolled {travel * 1000:.1f} mm")
 
 
 def _yes(p: dict[str, bool]) -> str:

@@ -104,7 +104,7 @@ def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
     ranges = scene.trial_ranges(truths.trial, trace.ticks)
     shown = [k for k in sorted(ranges) if k < completed][:grips]  # whole trials only, as many as asked
     fixed, thing = scene.scenery(run.condition.overlay)
-    box = "the box (2.5 cm deep, 8 cm tall; the fingers close on its sides), put back in place"
+    box = "the box (2.5 cm deep, 8 cm tall),\nput back in the same place\n(the fingers close on its sides)"
     scene.draw_scenery(ax, fixed, thing, object_label=box)
     _plot_paths(ax, _trials(trace, truths.trial)[: len(shown)], "")
     at: dict[str, list[tuple[float, float]]] = {letter: [] for letter, _ in scene.POINTS}
@@ -133,7 +133,7 @@ def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
             f"the base rolled {mm(travel)} mm over the run\n"
             f"grips (e) spread: sd x {mm(sd_x)} mm, z {mm(sd_z)} mm")
     ax.text(1.03, 0.0, note, transform=ax.transAxes, va="bottom", fontsize=8)
-    ax.legend(loc="upper right", fontsize=7)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 0.6), fontsize=8, frameon=False)
     return {
         "grips_completed": completed,  # in the run; the figure draws the first `trials_plotted`
         "trials_plotted": len(shown),
@@ -174,7 +174,7 @@ def _world_panel(ax: Any, trace: GripTrace, condition: Condition, title: str,
         if tick is not None:
             scene.mark(ax, scene.tip_at(trace, tick), label, offset)
             after = tick
-    ax.legend(loc="upper right", fontsize=7)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=7, frameon=False)
 
 
 def _skim(trace: GripTrace) -> float:

@@ -32,7 +32,10 @@ class Stimulus:
 
 @dataclass(frozen=True)
 class Trials:
-    """Consecutive trials: once the object has been held off the floor for `hold_ticks`, it is put back."""
+    """Consecutive trials: once the object has been held off the floor for `hold_ticks`, it is put back.
+
+    Only the object: the robot is left where it is, its base wherever the last grip's reactions rolled it.
+    """
 
     enabled: bool = False  # true: the experimenter starts a new trial after each successful grip
     hold_ticks: int = 500  # ticks the object must stay lifted and held before it is put back

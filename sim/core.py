@@ -25,8 +25,8 @@ from sim.world import WORLD_VARIANTS, WORLDS_DIR, GripWorld, ObjectOverrides
 # the default object (x = 0.26 m), hand pointing straight down.  joint1 and
 # joint3 come from the two-link inverse kinematics of the arm in arm.xml
 # (sim.kinematics.ik_hand_down); joint2 closes Eq. 1 exactly.
-_HOME_JOINT1 = 0.2114
-_HOME_JOINT3 = 1.0122
+_HOME_JOINT1 = 0.1248
+_HOME_JOINT3 = 1.2404
 
 
 @dataclass(frozen=True)

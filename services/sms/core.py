@@ -58,8 +58,8 @@ class SmsParams(ModuleParams):
     arm1: float = 0.155  # m, arm1L of Eq. 2-9
     arm2: float = 0.135  # m, arm2L of Eq. 2-9
     hand: float = 0.2  # m, joint3 to the fingertips
-    base: tuple[float, float] = (0.033, 0.22)  # m, x and z of joint1 (for the fingertips' position)
-    home: tuple[float, float, float] = (0.2114, 1.9179926535897933, 1.0122)  # rad, the world's home; Eq. 1 holds
+    base: tuple[float, float] = (0.033, 0.19)  # m, x and z of joint1 (for the fingertips' position)
+    home: tuple[float, float, float] = (0.1248, 1.7763926535897931, 1.2404)  # rad, the world's home; Eq. 1 holds
     max_aperture: float = 0.0656  # m, the gripper's maximum opening (Fig. 15 a)
     templates: dict[str, str] = field(default_factory=dict)  # behavior action -> MPT name
     stop_actions: list[str] = field(default_factory=list)  # actions that stop the running plan

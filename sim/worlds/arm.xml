@@ -9,12 +9,27 @@
       Distance = arm1L*sin(a1) + arm2L*sin(a3)   (x of joint3 - x of joint1, Eq. 2)
       Height   = arm1L*cos(a1) - arm2L*cos(a3)   (z of joint3 - z of joint1, Eq. 6)
   arm1L = 0.155 m (joint1 -> joint2), arm2L = 0.135 m (joint2 -> joint3),
-  joint3 -> fingertip = 0.200 m; joint1 sits at (0.033, 0, 0.22).  That
-  height keeps joint1 leaning forward (0 < a1 < pi/2) over the grip workspace
-  in front of the robot (fingertips at x 0.18-0.30 m, z 0-0.10 m), so the
-  Distance-keeping (Eq. 3, singular at a1 = pi/2) and Height-keeping (Eq. 7,
-  singular at a1 = 0) moves are well conditioned near the floor.  The
-  fingertips reach the floor up to x = 0.32 m.  joint0 (vertical) and
+  joint3 -> fingertip = 0.200 m; joint1 sits at (0.033, 0, 0.19), 0.19 m
+  above the floor the base stands on.
+
+  joint1 is lower than the hand is long, so joint3 stands above joint1
+  (Height > 0) wherever the fingertips are above z = -0.01 m: everywhere
+  the hand can go.  The text needs that: Height is "the vertical distance
+  between joint1 and joint3" (Eq. 6, line 850), and moving "forward and
+  slightly down" makes it "slightly decrease" by Height' = 0.95 Height
+  (Eq. 8-9, lines 852-857), "going forward and slightly downward to skim
+  the surface" (line 916).  Scaling Height by 0.95 lowers joint3 (and the
+  vertical hand with it) only if Height is positive; with joint1 higher
+  than joint3 the same move lifts the hand.  Here a forward-down step
+  lowers the tips 0.5 mm with the tips on the floor (Height 0.01 m), 1.5 mm
+  with them 2 cm up, 3 mm 5 cm up: slightly.  (With joint1 0.2 m up or
+  higher Height <= 0 at the floor, where the move then goes level or up.)
+  joint1 still leans forward (0 < a1 < pi/2) over the grip workspace in
+  front of the robot (fingertips at x 0.18-0.30 m, z 0-0.10 m), so the
+  Distance-keeping (Eq. 3, singular at a1 = pi/2) and Height-keeping
+  (Eq. 7, singular at a1 = 0) moves are well conditioned near the floor (a
+  forward-down step there moves joint2 up to 0.08 rad).  The fingertips
+  reach the floor up to x = 0.32 m.  joint0 (vertical) and
   joint4 (wrist roll) exist but are held at 0 by equality constraints and
   are never commanded.
 
@@ -84,8 +99,9 @@
             quat="0.7071068 0.7071068 0 0" size="0.03 0.012" rgba="0.1 0.1 0.1 1"/>
       <body name="arm0" pos="0 0 0.12">
         <joint name="joint0" class="youbot_fixed" axis="0 0 1"/>
-        <geom name="arm0_geom" type="cylinder" pos="0 0 0.05" size="0.045 0.05" mass="0.5"/>
-        <body name="arm1" pos="0.033 0 0.1">
+        <geom name="arm0_geom" type="cylinder" pos="0 0 0.035" size="0.045 0.035" mass="0.5"/>
+        <!-- joint1 0.07 m above the shoulder's mount: 0.19 m above the floor (see the top). -->
+        <body name="arm1" pos="0.033 0 0.07">
           <joint name="joint1" range="-1.2 1.6"/>
           <geom name="arm1_geom" type="capsule" fromto="0 0 0 0 0 0.155" size="0.03" mass="0.3"/>
           <body name="arm2" pos="0 0 0.155">

@@ -8,11 +8,14 @@ keeping Distance), no feedback beyond the frame clock.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from sim.core import SimCore, SimParams
+import pytest
+
+from sim.core import HomePose, SimCore, SimParams
 from sim.kinematics import Angles, ik_hand_down, step_keep_distance, step_keep_height, tip_position
 
 STEP = 0.04  # rad of joint3 per command (Eq. 4, 5)
@@ -101,3 +104,40 @@ def test_scripted_grip_lifts_object() -> None:
     assert abs(end["object"][0] - start["object"][0]) < 0.01
     assert 0.02 < end["aperture"] < 0.026  # squeezing the 0.025 m box
     assert end["tick"] < 2000  # the whole grip within 2 s of simulated time
+
+
+# ----------------------------------------------------------------------------- forward and slightly down
+A = 0.95  # Eq. 8: Height' = A x Height
+
+
+def settle(core: SimCore, tick: int, q: Angles | None, ticks: int = 60) -> tuple[int, tuple[float, float]]:
+    """Send joint targets `q` (if any) at `tick`, run `ticks` physics steps; the tips' world (x, z) then."""
+    truth: dict[str, Any] = {}
+    for t in range(tick, tick + ticks):
+        out = core.step(t, {"motor": [command(q)] if q is not None and t == tick else []})
+        truth = out["truth"][0] if "truth" in out else truth
+    (lx, _, lz), (rx, _, rz) = truth["tips"]
+    return tick + ticks, ((lx + rx) / 2, (lz + rz) / 2)
+
+
+def test_forward_and_slightly_down_lowers_the_tips_near_the_floor() -> None:
+    """Eq. 9 steps (line 857) move the fingertips forward and down in the world, near the floor too.
+
+    "going forward and slightly downward to skim the surface" (line 916): measured in the physics
+    (nothing to grip in the world), each step settled before the next, from tips 5-30 mm up.
+    """
+    g = SimCore(SimParams()).world.geometry
+    for x, z in ((0.19, 0.005), (0.22, 0.01), (0.25, 0.02), (0.21, 0.03)):
+        a1, a2, a3 = ik_hand_down(g, x, z)
+        core = SimCore(SimParams(world="grip_none.xml", home=HomePose(joint1=a1, joint2=a2, joint3=a3)))
+        q: Angles = (a1, a2, a3)
+        tick, before = settle(core, 0, None)
+        for _ in range(3):
+            height = g.arm1L * math.cos(q[0]) - g.arm2L * math.cos(q[2])  # Eq. 6
+            assert height > 0  # joint3 above joint1: scaling Height by A lowers the hand
+            q = step_keep_height(g, q, STEP, A)
+            tick, after = settle(core, tick, q)
+            assert after[0] > before[0] + 0.003, (x, z)  # forward
+            assert after[1] < before[1] - 0.0005, (x, z)  # and down
+            assert after[1] - before[1] == pytest.approx((A - 1) * height, abs=1e-3)  # by (1 - A) x Height
+            before = after

@@ -62,6 +62,36 @@ class Trace:
             peak = max(peak, truth["aperture"])
         return peak
 
+    def touches(self) -> list[int]:
+        """Ticks of the frames in which a fingertip pad presses on something (the network's `touching`)."""
+        return [d["tick"] - 1 for d in self.dorsal if max(d.get("touch_left", 0.0), d.get("touch_right", 0.0)) > 0.1]
+
+    def tips(self, tick: int) -> tuple[float, float]:
+        """The fingertips' world (x, z), between the two tips, in the last frame at or before `tick`."""
+        truth = [t for t in self.truths if t["tick"] <= tick][-1]
+        (lx, _, lz), (rx, _, rz) = truth["tips"]
+        return (lx + rx) / 2, (lz + rz) / 2
+
+    def aperture_profile(self) -> dict[str, float]:
+        """The real aperture's phases of Fig. 15 (b)-(d) (line 955), cut at the first touch and at the grab.
+
+        ``first_peak``: the largest aperture before the first touch; ``plateau``: the aperture at it;
+        ``second_peak``: the largest from it until the grab closes; ``at_grab``: when the grab starts;
+        ``squeezed``: the last aperture while the object is held.
+        """
+        touch = self.touches()[0]
+        grab = self.line_ticks("hand", "grab")[0]
+        before = [t["aperture"] for t in self.truths if t["tick"] < touch]
+        between = [t["aperture"] for t in self.truths if touch <= t["tick"] <= grab]
+        held = [t["aperture"] for t in self.truths if t["object_held"]]
+        return {
+            "first_peak": max(before),
+            "plateau": before[-1],
+            "second_peak": max(between),
+            "at_grab": between[-1],
+            "squeezed": held[-1],
+        }
+
     def found(self) -> list[str]:
         """The expectation check points reported, in order."""
         return [n["id"] for e in self.expectations for n in e["nodes"]]

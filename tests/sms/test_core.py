@@ -17,7 +17,7 @@ from tests.sms.loop import GRIP
 from tests.support.declared import declared
 
 DORSAL = {
-    "joint1": 0.2114, "joint2": math.pi - 0.2114 - 1.0122, "joint3": 1.0122, "aperture": 0.004, "wrist_force": 1.0,
+    "joint1": 0.1248, "joint2": math.pi - 0.1248 - 1.2404, "joint3": 1.2404, "aperture": 0.004, "wrist_force": 1.0,
     "wrist_fx": 0.0, "wrist_fy": 0.0, "wrist_fz": 1.0, "touch_left": 0.0, "touch_right": 0.0, "beam": 0.004,
     "ir_upper": -1.0, "ir_lower": -1.0, "object_width": 0.025, "object_height": 0.05, "object_distance": 0.08,
 }  # fmt: skip

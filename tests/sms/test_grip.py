@@ -119,12 +119,51 @@ def test_no_object_gets_stuck_then_retracts_home(worlds):
     assert math.dist(t.truths[-1]["hand"], t.truths[0]["hand"]) < 0.005
 
 
+def test_the_hand_skims_the_floor_forward_and_slightly_down(worlds):
+    """After the bounce, "going forward and slightly downward to skim the surface" (line 916), "the skim is
+    achieved by the combination of multiple bounce and surface tasks" (line 941): the fingertips' world
+    position in the world with nothing to grip, from the first bounce to the end of the reach."""
+    t = worlds["none"]
+    start = first(t, "bounce")
+    skim = [(s["tick"], s.get("arm")) for s in t.lines if s["tick"] >= start]
+    skim = skim[: next(i for i, (tick, _) in enumerate(skim) if t.tips(tick)[0] > 0.30)]
+    assert {m for _, m in skim} == {"bounce", "surface"}  # no descend: the surface move itself goes down again
+    runs, run = [], []
+    for tick, module in skim:
+        if module == "bounce":
+            runs, run = runs + [run], []
+        else:
+            run.append(t.tips(tick))
+    runs = [r for r in runs + [run] if len(r) >= 4]
+    assert len(runs) >= 2  # bounce, skim, bounce, skim, ...
+    for r in runs:
+        top = max(range(len(r)), key=lambda i: r[i][1])  # the bounce's lift spent
+        down = r[top:]
+        assert len(down) >= 3
+        for (x0, z0), (x1, z1) in zip(down, down[1:], strict=False):
+            assert x1 > x0 + 0.002 and z1 < z0, (x0, z0, x1, z1)  # forward and down, every step
+        assert r[top][1] < 0.012  # within a centimetre of the floor
+        assert r[top][1] - down[-1][1] < 0.5 * (down[-1][0] - r[top][0])  # slightly: more forward than down
+
+
+def test_the_default_skim_stays_at_the_floor_until_the_object_is_found(worlds):
+    """Fig. 12 (line 916): touching the floor, the hand skims it until the beams find the object; it does
+    not climb away from the floor on the way."""
+    t = worlds["default"]
+    found = min(first(t, m) for m in ("diagonal", "extend", "over"))
+    zs = [t.tips(s["tick"])[1] for s in t.lines if first(t, "bounce") <= s["tick"] < found]
+    assert len(zs) >= 3 and max(zs) < 0.008
+    assert zs[-1] <= zs[0] + 0.005
+
+
 def test_a_wider_object_gets_its_own_aperture(worlds):
+    """The grip "opens more than required by the size of the object, but proportionally to it" (line 735)."""
     wide, default = worlds["wide"], worlds["default"]
     lifted_and_home(wide)
-    assert wide.aperture_before_close() == pytest.approx(0.04 * 1.2, abs=5e-4)
-    assert default.aperture_before_close() == pytest.approx(WIDTH * 1.2, abs=5e-4)
-    assert wide.max_aperture_before_hold() == pytest.approx(0.048, abs=5e-4)  # 1.2 x 0.04: the gap comes back
+    a_wide, a_box = wide.aperture_before_close(), default.aperture_before_close()
+    assert a_wide > 0.04 and a_box > WIDTH  # more than required
+    assert a_wide / 0.04 == pytest.approx(a_box / WIDTH, rel=0.02)  # and in proportion to the width
+    assert wide.aperture_profile()["plateau"] > default.aperture_profile()["plateau"] + 0.01
 
 
 # ----------------------------------------------------------------------------- the aperture conditions

@@ -161,3 +161,34 @@ def test_an_unknown_move_raises_key_error():
 
 def test_moves_are_the_documented_seven():
     assert MOVES == ("lift", "descend", "extend", "back", "forward_down", "home", "stay")
+
+
+# ----------------------------------------------------------------------------- in the world's frame
+def _world():
+    from sim.core import SimCore, SimParams
+
+    return SimCore(SimParams()).world.geometry
+
+
+@fast
+@given(st.floats(0.18, 0.30), st.floats(0.0, 0.10))
+def test_forward_and_slightly_down_goes_forward_and_down_wherever_the_hand_works(x, z):
+    """Line 916, "going forward and slightly downward to skim the surface", with Eq. 8-9 (lines 844-857).
+
+    The fingertips' world position, from the world's own geometry, for every hand-down pose
+    of the grip workspace (tips x 0.18-0.30 m, z 0-0.10 m, the floor included): one forward-down
+    step takes them forward and down by (1 - A) x Height, Height > 0 (joint3 above joint1).
+    """
+    from sim.kinematics import ik_hand_down, tip_position
+
+    g = _world()
+    arm = Arm(g.arm1L, g.arm2L)
+    pose = ik_hand_down(g, x, z)
+    assert arm.height(pose[0], pose[2]) > 0
+    after = move(arm, pose, "forward_down", pose)
+    (x0, z0), (x1, z1) = tip_position(g, pose[0], pose[2]), tip_position(g, after[0], after[2])
+    assert x1 > x0 + 0.003  # forward, at least 3 mm a step
+    assert z1 < z0  # and down
+    assert z0 - z1 == pytest.approx((1 - A_FORWARD_DOWN) * arm.height(pose[0], pose[2]), abs=1e-9)
+    if z <= 0.02:  # skimming the surface: slightly down, at least twice as far forward as down
+        assert z0 - z1 < 0.5 * (x1 - x0)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from . import paths as scene
-from .measures import GripTrace, aperture_at_close, grip_trace, max_aperture_before_close
+from .measures import GripTrace, aperture_at_close, aperture_profile, grip_trace, max_aperture_before_close
 from .runner import Condition, Run, run_all
 
 SPEC = "specification"
@@ -249,6 +249,7 @@ def analyse(runs: list[Run], out: Path, grips: int = FULL.consecutive) -> dict[s
     ]
     fig15: dict[str, Any] = {}
     at_close: dict[str, float | None] = {}
+    profiles: dict[str, dict[str, float | None]] = {}
     for ax, (title, names) in zip(axes.flat, panels, strict=True):
         for name in names:
             t = traces[name]
@@ -256,6 +257,10 @@ def analyse(runs: list[Run], out: Path, grips: int = FULL.consecutive) -> dict[s
             ax.plot([(k - start) / 1000 for k in t.ticks], t.aperture, lw=0.9)
             fig15[name] = round(max_aperture_before_close(t), 5)
             at_close[name] = aperture_at_close(t)
+            profiles[name] = aperture_profile(t).rounded()
+            touch = next((k for k, on in t.touches if on and k >= start), None)
+            if touch is not None:  # the grippers first touch the surface: the second peak starts here
+                ax.axvline((touch - start) / 1000, color="0.6", ls="--", lw=0.6)
         ax.axhline(0.025, color="k", ls=":", lw=0.8)
         ax.set_title(f"Fig. 15 {title}", fontsize=9)
         ax.set_xlabel("time since the plan started (s)")
@@ -264,14 +269,20 @@ def analyse(runs: list[Run], out: Path, grips: int = FULL.consecutive) -> dict[s
         ax.grid(alpha=0.3)
     fig.savefig(out / "fig15_aperture.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
-    contexts = [v for k, v in fig15.items() if "context" in k]
+    # the context runs spread in the aperture the hand settles at (the specified plateau), not in the MGA peaks
+    contexts = [p["plateau"] for k, p in profiles.items() if "context" in k and p["plateau"] is not None]
     summary["fig15"] = {
         "max_aperture_before_close_m": fig15,
         "aperture_when_grab_starts_m": {k: None if v is None else round(v, 5) for k, v in at_close.items()},
+        # line 955: the fixed MGA a short while at the start, the specified plateau, the maximal opening
+        # once the grippers touch the surface; line 940: squeezed smaller than the object's width
+        "profile_m": profiles,
         "context_spread_m": round(max(contexts) - min(contexts), 5) if contexts else None,
-        "wide_object_0.04m": round(max_aperture_before_close(traces["wide_object"]), 5),
+        "wide_object_0.04m": aperture_profile(traces["wide_object"]).rounded()["plateau"],  # its specified aperture
         "dissertation": {"unmodified": 0.0656, "dorsal": "about 0.03 for 0.025 m", "context": "spread, rate 1.0-1.1",
-                         "update": "closer to the width than the specified value"},
+                         "update": "closer to the width than the specified value",
+                         "peaks": "a fixed MGA at the start, the maximum when the grippers touch the surface",
+                         "squeezed": "smaller than the object's width"},
     }
 
     robust = sorted(n for n in traces if n.startswith("robust_"))
@@ -307,7 +318,8 @@ def table(summary: dict[str, Any]) -> str:
     """The headline numbers beside the dissertation's, as text."""
     f15 = summary["fig15"]["max_aperture_before_close_m"]
     at = summary["fig15"]["aperture_when_grab_starts_m"]
-    contexts = [f"{v:.4f}" for k, v in f15.items() if "context" in k]
+    prof = summary["fig15"].get("profile_m", {})
+    contexts = [_m(p["plateau"]) for k, p in prof.items() if "context" in k]
     small, none = summary["fig14"]["small"], summary["fig14"]["none"]
     rows = [
         ("Fig. 12 consecutive grips", _fig12_row(summary["fig12"]), "10 consecutive runs, positions differ slightly"),
@@ -318,11 +330,16 @@ def table(summary: dict[str, Any]) -> str:
          "more skimming, less lifting"),
         ("Fig. 14 no object", f"stuck={none['stuck']}, home={none['retracted_home']}", "stuck, then home"),
         ("Fig. 15a unmodified MGA (m)", f"{f15['fig15_unmodified']:.4f}", "0.0656"),
-        ("Fig. 15b dorsal aperture (m)", f"{f15['fig15_dorsal']:.4f}", "about 0.03"),
-        ("Fig. 15c context apertures (m)", ", ".join(contexts), "spread (rate 1.0-1.1)"),
-        ("Fig. 15d aperture at the grab (m)", f"update {at['fig15_update']:.4f}, dorsal {at['fig15_dorsal']:.4f}",
+        ("Fig. 15a squeezed (m)", _m(prof.get("fig15_unmodified", {}).get("squeezed")), "smaller than the 0.025 width"),
+        ("Fig. 15b dorsal plateau (m)", _m(prof.get("fig15_dorsal", {}).get("plateau")), "about 0.03"),
+        ("Fig. 15b first, second peak (m)", _peaks(prof.get("fig15_dorsal", {})),
+         "fixed MGA at the start; maximal on touching the surface"),
+        ("Fig. 15b squeezed (m)", _m(prof.get("fig15_dorsal", {}).get("squeezed")), "smaller than the width"),
+        ("Fig. 15c context plateaus (m)", ", ".join(contexts), "spread (rate 1.0-1.1)"),
+        ("Fig. 15d aperture at the grab (m)", f"update {_m(at['fig15_update'])}, dorsal {_m(at['fig15_dorsal'])}",
          "update closer to 0.025"),
-        ("0.04 m object aperture (m)", f"{summary['fig15']['wide_object_0.04m']:.4f}", "its own, wider"),
+        ("Fig. 15d first, second peak (m)", _peaks(prof.get("fig15_update", {})), "both peaks"),
+        ("0.04 m object aperture (m)", _m(summary["fig15"]["wide_object_0.04m"]), "its own, wider"),
     ]
     if "robustness" in summary:
         r = summary["robustness"]
@@ -339,6 +356,14 @@ def _fig12_row(f12: dict[str, Any]) -> str:
         return f"{f12['grips_completed']} completed"
     return (f"{f12['grips_completed']} completed; grip sd x {spread['x'] * 1000:.1f} mm, "
             f"z {spread['z'] * 1000:.1f} mm; base rolled {travel * 1000:.1f} mm")
+
+
+def _m(value: float | None) -> str:
+    return "-" if value is None else f"{value:.4f}"
+
+
+def _peaks(profile: dict[str, float | None]) -> str:
+    return f"{_m(profile.get('first_peak'))}, {_m(profile.get('second_peak'))}"
 
 
 def _yes(p: dict[str, bool]) -> str:

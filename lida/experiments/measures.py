@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from recorder.reader import in_tick_order
+
+TOUCHING = 0.1  # N on a fingertip pad: the grip network's `touching` signal
 
 
 @dataclass
@@ -23,6 +25,7 @@ class GripTrace:
     hand: list[tuple[int, str]]  # (tick, the module whose hand command got out)
     expectations: list[tuple[int, str]]  # (tick, the expectation codelet's finding)
     behaviors: list[tuple[int, str]]  # (tick, the selected behavior's action)
+    touches: list[tuple[int, bool]] = field(default_factory=list)  # (tick, a fingertip pad presses on something)
 
     @property
     def succeeded(self) -> bool:
@@ -61,6 +64,8 @@ def grip_trace(path: Path) -> GripTrace:
             trace.expectations.extend((m.tick, n["id"]) for n in m.body["nodes"])
         elif channel == "procedural/behavior":
             trace.behaviors.append((m.tick, m.body["action"]))
+        elif channel == "sim/sensors":
+            trace.touches.append((m.tick, max(m.body["touch"].values(), default=0.0) > TOUCHING))
     return trace
 
 
@@ -81,3 +86,49 @@ def aperture_at_close(trace: GripTrace) -> float | None:
         return None
     before = [a for tick, a in zip(trace.ticks, trace.aperture, strict=True) if tick <= grab]
     return before[-1] if before else None
+
+
+@dataclass(frozen=True)
+class ApertureProfile:
+    """The phases of Fig. 15 (b)-(d) in one run's real aperture (m), line 955.
+
+    ``first_peak``: the largest aperture before the grippers first touch the surface (the fixed
+    MGA held a short while when execution starts); ``plateau``: the aperture when they first
+    touch it (the specified value the hand had settled at); ``second_peak``: the largest
+    aperture from that touch until the grab closes (the hand set maximal on the touch);
+    ``at_grab``: the aperture when the grab starts closing (what the update process brought it
+    to); ``squeezed``: the median aperture while the object is held (line 940: smaller than
+    the object's width). None where the run has no such phase.
+    """
+
+    first_peak: float | None
+    plateau: float | None
+    second_peak: float | None
+    at_grab: float | None
+    squeezed: float | None
+
+    def rounded(self, digits: int = 5) -> dict[str, float | None]:
+        """The five values, rounded, by name (for the summary)."""
+        return {k: None if v is None else round(v, digits) for k, v in self.__dict__.items()}
+
+
+def aperture_profile(trace: GripTrace) -> ApertureProfile:
+    """Cut the run's aperture at its first touch after the plan started and at the grab."""
+    start = trace.first_motor_tick
+    if start is None:
+        return ApertureProfile(None, None, None, None, None)
+    touch = next((tick for tick, on in trace.touches if on and tick >= start), None)
+    grab = next((tick for tick, module in trace.hand if module == "grab"), None)
+    frames = list(zip(trace.ticks, trace.aperture, trace.held, strict=True))
+    before_touch = [a for tick, a, _ in frames if start <= tick < (touch if touch is not None else 10**12)]
+    first_peak = max(before_touch) if before_touch else None
+    plateau = before_touch[-1] if before_touch and touch is not None else None
+    second = [a for tick, a, _ in frames if touch is not None and touch <= tick <= (grab if grab is not None else -1)]
+    held = sorted(a for _, a, h in frames if h)
+    return ApertureProfile(
+        first_peak,
+        plateau,
+        max(second) if second else None,
+        aperture_at_close(trace),
+        held[len(held) // 2] if held else None,
+    )

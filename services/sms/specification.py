@@ -14,8 +14,11 @@ The dorsal association suppresses the context one (Fig. 5's S) unless the dorsal
 delayed (no object width newer than ``delay_ticks``), the association is missing (an
 unfamiliar skill: ``dorsal_association = false``) or semantic analysis is needed
 (``semantic_analysis = true``). With ``enabled = false`` nothing is bound: the unmodified
-controller keeps the template's defaults (the maximum aperture, 0.0656 m). The first MGA
-peak's value (``peak``) is bound once, before execution; ``value`` may be updated.
+controller keeps the template's defaults (the maximum aperture, 0.0656 m). Only ``value``
+is bound: the two MGA peaks of Fig. 15 (b)-(d) are not specified. The first is "a fixed MGA
+value" held "for a short while when the execution starts", the second the aperture "set to
+become maximal" when the grippers touch the surface (line 955); the MGA is "a fixed aperture
+value for Herbert's grip" (line 953), 0.0656 m. Both are the template's own values.
 
 The update process re-binds ``value`` during execution from the dorsal width with a
 magnification that falls linearly from ``start`` to ``end`` over ``steps`` plan steps, so
@@ -38,7 +41,6 @@ class SpecificationParams:
 
     enabled: bool = True  # false: the unmodified controller (no specification; the template's default aperture)
     value: str = "grip_aperture"  # the template value the aperture association binds (and update re-binds)
-    peak: str = "mga"  # the template value of the first MGA peak (bound once, before execution)
     magnification: float = 1.2  # Eq. 10
     closed_gap: float = 0.004  # m, the gap between closed grippers, subtracted in Eq. 10
     dorsal_association: bool = True  # false: the association from the sensed width is missing (unfamiliar skill)
@@ -137,16 +139,16 @@ def specify(
         why = ""
     if sensed is not None and not p.semantic_analysis:
         value = aperture(sensed, p.magnification, p)
-        return Specified({p.value: value, p.peak: value}, "dorsal", "sensed width", sensed)
+        return Specified({p.value: value}, "dorsal", "sensed width", sensed)
     true_width = context_width(bindings, p)
     if true_width is not None:
         rate = float(rng.uniform(*p.approximate_rate))
         width = rate * true_width  # Eq. 11
         value = aperture(width, p.magnification, p)
-        return Specified({p.value: value, p.peak: value}, "context", why, width, rate)
+        return Specified({p.value: value}, "context", why, width, rate)
     if sensed is not None:
         value = aperture(sensed, p.magnification, p)
-        return Specified({p.value: value, p.peak: value}, "dorsal", f"{why}, but the context has no width", sensed)
+        return Specified({p.value: value}, "dorsal", f"{why}, but the context has no width", sensed)
     return Specified({}, "default", f"{why}, and the context has no width", None)
 
 

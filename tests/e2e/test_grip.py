@@ -54,9 +54,14 @@ def test_the_grip_experiment_runs_at_a_reduced_size(tmp_path):
                  "robustness.png", "grip_traces.csv", "summary.json", "summary.txt"):
         assert (out / name).is_file(), name
     summary = json.loads((out / "summary.json").read_text())
-    f15 = summary["fig15"]["max_aperture_before_close_m"]
+    f15, profile = summary["fig15"]["max_aperture_before_close_m"], summary["fig15"]["profile_m"]
     assert f15["fig15_unmodified"] == pytest.approx(0.0656, abs=5e-4)
-    assert f15["fig15_dorsal"] == pytest.approx(0.030, abs=5e-4)  # 1.2 x 0.025 (Eq. 10)
+    assert profile["fig15_unmodified"]["squeezed"] < 0.025  # squeezed smaller than the width (line 940)
+    dorsal = profile["fig15_dorsal"]
+    assert dorsal["plateau"] == pytest.approx(0.030, abs=5e-4)  # the specified 1.2 x 0.025 (Eq. 10)
+    for name in ("fig15_dorsal", "fig15_update", "fig15_context_0"):  # both MGA peaks (line 955)
+        assert profile[name]["first_peak"] > 0.064 and profile[name]["second_peak"] > profile[name]["plateau"] + 0.02
+    assert dorsal["squeezed"] < 0.025
     assert summary["fig15"]["wide_object_0.04m"] == pytest.approx(0.048, abs=5e-4)  # its own aperture
     at = summary["fig15"]["aperture_when_grab_starts_m"]
     assert 0.025 < at["fig15_update"] < at["fig15_dorsal"]  # the update process comes closer to the width

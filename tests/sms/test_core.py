@@ -100,7 +100,8 @@ def test_mpt_selection_specifies_and_starts_the_plan():
     body = out["motor"][0]
     assert body["plan"] == "grip" and body["module"] == "engarde"
     gripper = [c["value"] for c in body["commands"] if c["motor"] == "gripper"]
-    assert gripper == [pytest.approx(0.026)]  # specified before the first step: the MGA of Eq. 10
+    assert gripper == [pytest.approx(0.0656)]  # the first MGA peak: a fixed MGA when execution starts (line 955)
+    assert sms.running().plan.values["grip_aperture"] == pytest.approx(0.026)  # specified before it: Eq. 10
     assert [c["motor"] for c in body["commands"]] == ["joint1", "joint2", "joint3", "gripper"]
     assert out["expectation"] == [
         {"codelet": "expectation:grip", "nodes": [{"id": "initial", "activation": 1.0}], "activation": 0.9}
@@ -132,6 +133,27 @@ def test_stop_then_nothing_until_a_new_behavior():
     assert sms.step(22, {"dorsal": [dorsal(22)]}) == {}
     assert sms.running().stopped
     assert "motor" in sms.step(32, {"dorsal": [dorsal(32)], "behavior": [behavior(id="b9")]})
+
+
+def test_the_hand_opens_to_the_fixed_mga_then_to_the_specified_value_and_a_touch_opens_it_fully():
+    """Line 955: "a fixed MGA value to the grip aperture for a short while when the execution starts", then
+    the specified value; "the grip aperture is set to become maximal" when the grippers touch a surface, "to
+    adapt to an unpredicted collision", and back once the touch is over."""
+
+    def gripper(out):
+        return next(c["value"] for c in out["motor"][0]["commands"] if c["motor"] == "gripper")
+
+    sms = core()
+    sent = [gripper(sms.step(2, {"dorsal": [dorsal(2)], "behavior": [behavior()]}))]
+    sent += [gripper(sms.step(t, {"dorsal": [dorsal(t)]})) for t in range(12, 160, 10)]
+    first = [i for i, v in enumerate(sent) if v != pytest.approx(0.0656)][0]
+    assert 1 <= first <= 12  # a short while at the fixed MGA (the maximum)
+    assert sent[first:] == [pytest.approx(0.026)] * (len(sent) - first)  # then Eq. 10's value
+    touched = gripper(sms.step(162, {"dorsal": [dorsal(162, touch_left=5.0)]}))
+    assert touched == pytest.approx(0.0656)  # a collision of a fingertip: the hand opens fully
+    after = [gripper(sms.step(t, {"dorsal": [dorsal(t)]})) for t in range(172, 240, 10)]
+    assert after[-1] == pytest.approx(0.026)  # the touch over, the specified aperture again
+    assert sms.running().specified.values == {"grip_aperture": pytest.approx(0.026)}  # neither peak is specified
 
 
 def test_the_context_binding_is_used_when_the_skill_is_unfamiliar():

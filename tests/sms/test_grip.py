@@ -184,24 +184,51 @@ def check_gripped(trace: Trace) -> float:
     return trace.aperture_before_close()
 
 
-def test_dorsal_specification_opens_to_eq10():
-    t = condition()
-    assert t.sms.running().specified.source == "dorsal"
-    # Eq. 10 sends 1.2 x 0.025 - 0.004 to the grippers; the opening is that plus the closed gap: 0.030 m
-    assert check_gripped(t) == pytest.approx(0.030, abs=3e-4)
-    assert t.max_aperture_before_hold() == pytest.approx(0.030, abs=3e-4)  # both peaks at the MGA
+MGA = 0.0656  # m, the maximum grip aperture (Fig. 15 a, line 939)
+
+
+@pytest.mark.parametrize(
+    ("spec", "upd"),
+    [({}, {}), ({"dorsal_association": False}, {}), ({}, {"enabled": True})],
+    ids=["dorsal (b)", "context (c)", "update (d)"],
+)
+def test_both_mga_peaks_around_the_specified_aperture(spec, upd):
+    """Fig. 15 (b)-(d), line 955: "The first MGA peak is modeled by setting a fixed MGA value to the grip
+    aperture for a short while when the execution starts"; then "the grip aperture typically reaches the
+    specified value ... much closer to the target object width" than the MGA, yet larger than it; "the
+    second MGA peak occurs because the grippers touch the surface; the grip aperture is set to become
+    maximal". The grippers then squeeze the object: "smaller than the original target object width"
+    (line 940). All measured on the real aperture in the closed loop."""
+    t = condition(spec, upd)
+    check_gripped(t)
+    p = t.aperture_profile()
+    assert p["first_peak"] > MGA - 0.002  # the fixed MGA, before the hand meets the surface
+    assert p["plateau"] > WIDTH and p["plateau"] - WIDTH < 0.25 * (MGA - WIDTH)  # the specified value
+    assert p["second_peak"] > p["plateau"] + 0.02  # opened toward the maximum on touching the surface
+    assert p["at_grab"] < p["plateau"] + 0.001  # back to the (specified or updated) aperture for the grab
+    assert p["squeezed"] < WIDTH  # squeezing the object
 
 
 def test_unmodified_controller_opens_to_the_maximum():
+    """Line 939-940: the unmodified controller "almost always reaches 0.0656m (the maximum grip aperture, or
+    MGA) before the grip closes around the target object. The grippers squeeze the target object, and thus
+    the resulting grip aperture is smaller than the original target object width"."""
     t = condition({"enabled": False})
-    assert check_gripped(t) == pytest.approx(0.0656, abs=3e-4)
-    assert t.max_aperture_before_hold() == pytest.approx(0.0656, abs=3e-4)
+    assert check_gripped(t) == pytest.approx(MGA, abs=3e-4)
+    assert t.aperture_profile()["squeezed"] < WIDTH
 
 
 def test_context_specification_spreads_over_five_executions():
-    apertures = [check_gripped(condition({"dorsal_association": False}, seed=s)) for s in range(5)]
-    assert all(WIDTH * 1.2 - 3e-4 <= a <= WIDTH * 1.1 * 1.2 + 3e-4 for a in apertures)
-    assert max(apertures) - min(apertures) > 0.001  # a range, not a precise value (Fig. 15 c)
+    """Fig. 15 (c), line 965: "Five executions produced a range of context-specified values rather than a
+    precise value", the spread of the approximate rate (Eq. 11); the dorsal association is precise."""
+    runs = [condition({"dorsal_association": False}, seed=s) for s in range(5)]
+    apertures = [check_gripped(t) for t in runs]
+    rates = [t.sms.running().specified.rate for t in runs]
+    assert all(WIDTH < a < WIDTH * 1.1 * 1.2 + 3e-4 for a in apertures)
+    assert max(apertures) - min(apertures) > 0.001  # a range, not a precise value
+    assert sorted(apertures) == [a for _, a in sorted(zip(rates, apertures, strict=True))]  # spread by the rate
+    dorsal = [check_gripped(condition(seed=s)) for s in range(5)]
+    assert max(dorsal) - min(dorsal) < 0.2 * (max(apertures) - min(apertures))  # the dorsal one: precise
 
 
 @pytest.mark.parametrize(
@@ -224,10 +251,12 @@ def test_the_context_takes_over_when_the_dorsal_association_cannot(spec, drop_wi
 
 
 def test_update_brings_the_aperture_closer_to_the_width():
+    """Fig. 15 (d), line 972: "the updated value comes closer to the object width than the specified value"."""
     specified = check_gripped(condition())
     t = condition(upd={"enabled": True})
     updated = check_gripped(t)
-    assert WIDTH < updated < specified - 3e-4  # closer to the object's width (Fig. 15 d)
+    assert WIDTH < updated < specified - 3e-4  # closer to the object's width, still clear of it
+    assert updated - WIDTH < 0.7 * (specified - WIDTH)
     assert t.sms.running().plan.values["grip_aperture"] < t.sms.running().specified.values["grip_aperture"]
 
 

@@ -22,7 +22,7 @@ def spec(p: SpecificationParams = P, dorsal=FRESH, width_tick=100, tick=102, bin
 def test_eq10_dorsal_aperture():
     got = spec()
     assert got.source == "dorsal"
-    assert got.values == {"grip_aperture": pytest.approx(0.026), "mga": pytest.approx(0.026)}  # 0.025 x 1.2 - 0.004
+    assert got.values == {"grip_aperture": pytest.approx(0.026)}  # 0.025 x 1.2 - 0.004; the MGA peaks stay fixed
     assert aperture(0.04, 1.2, P) == pytest.approx(0.044)
     assert aperture(1.0, 1.2, P) == P.max_aperture  # clipped to the gripper
 
@@ -57,6 +57,9 @@ def test_context_apertures_spread_over_the_approximate_rate():
     assert max(values) - min(values) > 0.8 * (hi - lo)  # they really spread over the range
     five = [spec(p, seed=s).values["grip_aperture"] for s in range(5)]
     assert len(set(five)) == 5
+    # the spread is the rate's: a larger approximate rate, a larger aperture (Eq. 11 into Eq. 10)
+    drawn = sorted((spec(p, seed=s).rate, spec(p, seed=s).values["grip_aperture"]) for s in range(20))
+    assert [v for _, v in drawn] == sorted(v for _, v in drawn)
 
 
 def test_context_width_falls_back_on_the_size_label():

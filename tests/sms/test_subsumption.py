@@ -420,10 +420,16 @@ def test_a_network_error_is_a_declaration_error_and_a_missing_file_is_named(tmp_
 
 # ----------------------------------------------------------------------------- the grip network
 def test_the_grip_network_is_herberts_arm_controller():
+    """Fig. 11 and lines 878-896: Herbert's modules in a hand and an arm system, only suppress nodes, the
+    cradle level, the back and the edge modules removed; claw "instructs the fingers to stay wherever they
+    happen to be", egypt "freezes the arm in whatever awkward angular configuration it happens to be in"
+    (line 889). The order of the levels is the file's own design; what it must achieve is tested in the
+    closed loop (tests/sms/test_grip.py: the arm stops as the hand closes, uncrash before over, stuck then
+    hoisted home)."""
     grip = load_network(NETWORKS / "grip.toml", VOCABULARY)
     hand = [m for lv in grip.levels if lv.system == "hand" for m in lv.modules]
     arm = [m for lv in grip.levels if lv.system == "arm" for m in lv.modules]
-    assert hand == ["claw", "open", "grab", "deposit"]  # bottom-up; the cradle level is removed
+    assert set(hand) == {"claw", "open", "grab", "deposit"}
     assert set(arm) == {
         "descend", "egypt", "bounce", "surface", "stop", "hoist", "over", "extend", "home", "diagonal",
         "uncrash", "engarde",
@@ -432,9 +438,7 @@ def test_the_grip_network_is_herberts_arm_controller():
     assert {n.kind for n in grip.nodes.values()} == {"suppress"}  # Herbert needs only suppress nodes
     assert grip.feeds["out.arm"] == "s_engarde" and grip.feeds["out.hand"] == "s_deposit"
     assert {grip.modules[m].line for m in hand} == {"hand"} and {grip.modules[m].line for m in arm} == {"arm"}
-    # the priorities that make the grip work: stop over the approach, hoist over stop, grab over open
-    assert grip.level_of("stop") > grip.level_of("extend") > grip.level_of("descend")
-    assert grip.level_of("hoist") > grip.level_of("home") > grip.level_of("egypt") > grip.level_of("stop")
-    assert grip.level_of("grab") > grip.level_of("open") > grip.level_of("claw")
+    commands = {m: {s.command.verb for s in grip.modules[m].states.values() if s.command} for m in ("claw", "egypt")}
+    assert commands == {"claw": {"hold"}, "egypt": {"stay"}}  # the fingers stay; the arm freezes as it is
     assert {p for p, _ in grip.expectation.points} == {"initial", "final", "holding", "stuck"}
     assert set(grip.values) >= {"grip_aperture", "mga"}

@@ -61,12 +61,16 @@ def _has(nodes: list[dict], node: str) -> bool:
 
 def cycle_timing(path: Path, stimulus: str = "stop", node: str | None = None) -> CycleTiming:
     """Times of the first pass of `stimulus` (PAM node `node`, default the same name) through the mind."""
+    # Receive order is not tick order across publishers: sort by the envelope's tick first.
+    return timing_of(in_tick_order(path), stimulus, node)
+
+
+def timing_of(messages: list[Message], stimulus: str = "stop", node: str | None = None) -> CycleTiming:
+    """The same from messages in tick order (a recording's, or the in-process mind's)."""
     node = node or stimulus
     timing = CycleTiming(stimulus)
     frame_ticks: dict[int, int] = {}  # dorsal seq -> frame tick
     behaviors: set[tuple[str, int]] = set()
-    # Receive order is not tick order across publishers: sort by the envelope's tick first.
-    messages: list[Message] = in_tick_order(path)
     onsets = [m.tick for m in messages if m.key.endswith("/sim/sensors") and stimulus in m.body.get("stimuli", [])]
     if not onsets:
         return timing

@@ -23,7 +23,7 @@ class GripTrace:
     commanded: list[tuple[int, float]]  # (tick, gripper command) as the SMS sent them
     modules: list[tuple[int, str]]  # (tick, the module whose arm command got out)
     hand: list[tuple[int, str]]  # (tick, the module whose hand command got out)
-    expectations: list[tuple[int, str]]  # (tick, the expectation codelet's finding)
+    expectations: list[tuple[int, str]]  # (tick, the expectation codelet's finding, broadcast)
     behaviors: list[tuple[int, str]]  # (tick, the selected behavior's action)
     touches: list[tuple[int, bool]] = field(default_factory=list)  # (tick, a fingertip pad presses on something)
 
@@ -60,8 +60,8 @@ def grip_trace(path: Path) -> GripTrace:
             hand = m.body.get("modules", {}).get("hand")
             if hand:
                 trace.hand.append((m.tick, hand))
-        elif channel == "sms/expectation":
-            trace.expectations.extend((m.tick, n["id"]) for n in m.body["nodes"])
+        elif channel == "global_workspace/broadcast":  # a check point the agent became aware of
+            trace.expectations.extend((m.tick, n["id"]) for n in m.body["coalition"]["nodes"] if "behavior" in n)
         elif channel == "procedural/behavior":
             trace.behaviors.append((m.tick, m.body["action"]))
         elif channel == "sim/sensors":

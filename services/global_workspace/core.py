@@ -11,7 +11,20 @@ broadcast triggers), with their defaults:
   coalition of those nodes (as the situation has them, attributes included), with
   activation = the codelet's base-level activation x the mean activation of its content;
   it does not form another during its refractory period (50 ticks);
-- the SMS's expectation coalitions (port ``expectation``) join and compete the same way;
+- expectation codelets (port ``expectation``) are attention codelets that action selection
+  creates when it selects a behavior whose scheme has one (Dong 2016, ch. 4, lines 977-981);
+  they join this module's codelets at run time. Each holds the behavior's expected result
+  as check points (e.g. initial, final, holding, stuck), each a pattern over the situation:
+  nodes that must be there (``looks_for``), must not be (``absent``), must have been there
+  since the codelet was created (``seen``) or must not have been (``unseen``). While a point
+  holds and has not yet been broadcast, the codelet forms a coalition for it (at most one
+  per refractory period): its content is one node, the check point, whose activation is
+  the mean activation of the nodes found and which names the behavior; the coalition's
+  activation is the codelet's base-level activation x that, as for any coalition. Once a
+  point's coalition is broadcast the agent is aware of it: the point's other coalitions
+  leave, and a point among the codelet's ``ends`` ends the codelet too (the behavior is over;
+  procedural memory, receiving the same broadcast, ends it there). A newer codelet of the
+  same name replaces the older;
 - coalitions decay linearly per tick and leave at or under the removal threshold (0.0);
 - broadcast triggers, checked each step: the sum of the coalitions' activations above
   0.8 (aggregate), one coalition above 0.5 (individual), no broadcast for 100 ticks, no
@@ -89,6 +102,65 @@ class GlobalWorkspaceParams(ModuleParams):
         check_unique(self.codelets, "codelets")
 
 
+@dataclass(frozen=True)
+class CheckPoint:
+    """One check point of an expectation codelet: a pattern over the situation."""
+
+    id: str
+    looks_for: tuple[str, ...]  # all in the situation now (their mean activation is the point's)
+    absent: tuple[str, ...] = ()  # none in the situation now
+    seen: tuple[str, ...] = ()  # each in the situation at some step since the codelet was created
+    unseen: tuple[str, ...] = ()  # none in the situation at any step since the codelet was created
+
+
+@dataclass
+class ExpectationCodelet:
+    """An attention codelet holding a selected behavior's expected result (made from its message)."""
+
+    id: str
+    behavior: str
+    base_activation: float
+    refractory: int
+    threshold: float  # a node counts as in the situation at or over this activation
+    points: tuple[CheckPoint, ...]
+    ends: frozenset[str]
+    seen: set[str] = field(default_factory=set)  # nodes present at some step since it arrived
+    fired: dict[str, int] = field(default_factory=dict)  # point -> tick it last formed a coalition
+    aware: set[str] = field(default_factory=set)  # points already broadcast
+
+    @classmethod
+    def from_body(cls, body: dict[str, Any]) -> ExpectationCodelet | None:
+        """From an expectation_codelet body (None if it is not usable; malformed points are left out)."""
+        base, refractory = _activation(body.get("base_activation")), body.get("refractory")
+        name, behavior, threshold = body.get("id"), body.get("behavior"), _activation(body.get("threshold", 0.0))
+        if base is None or threshold is None or isinstance(refractory, bool) or not isinstance(refractory, int):
+            return None
+        if not isinstance(name, str) or not isinstance(behavior, str):
+            return None
+        points = []
+        for p in body.get("points") or []:
+            if not isinstance(p, dict) or not isinstance(p.get("id"), str) or not _ids(p.get("looks_for")):
+                continue
+            lists = [p.get(k, []) for k in ("absent", "seen", "unseen")]
+            if all(_ids(x, empty=True) for x in lists):
+                points.append(CheckPoint(p["id"], tuple(p["looks_for"]), *(tuple(x) for x in lists)))
+        ends = frozenset(e for e in body.get("ends") or [] if isinstance(e, str))
+        return cls(name, behavior, base, max(0, refractory), threshold, tuple(points), ends)
+
+    def present(self, situation: dict[str, dict[str, Any]]) -> set[str]:
+        """The nodes of a situation that count as there (at or over the threshold)."""
+        return {k for k, n in situation.items() if n["activation"] >= self.threshold}
+
+    def holds(self, point: CheckPoint, present: set[str]) -> bool:
+        """Whether the point is found among the present nodes, given what the codelet has seen."""
+        return (
+            all(n in present for n in point.looks_for)
+            and not any(n in present for n in point.absent)
+            and all(n in self.seen for n in point.seen)
+            and not any(n in self.seen for n in point.unseen)
+        )
+
+
 @dataclass
 class Coalition:
     """A coalition in the workspace."""
@@ -98,12 +170,18 @@ class Coalition:
     activation: float
     arrived: int  # tick it joined
     order: int  # arrival order, for ties
+    point: str | None = None  # the check point, for an expectation codelet's coalition
 
 
 def _activation(value: Any) -> float | None:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         return None
     return min(1.0, max(0.0, float(value)))
+
+
+def _ids(value: Any, empty: bool = False) -> bool:
+    """Whether a value is a list of node ids (a non-empty one unless `empty`)."""
+    return isinstance(value, list) and (empty or bool(value)) and all(isinstance(v, str) for v in value)
 
 
 def _clean_nodes(nodes: Any) -> list[dict[str, Any]]:
@@ -129,6 +207,7 @@ class GlobalWorkspaceCore(Core):
         self.situation: dict[str, dict[str, Any]] = {}  # the latest situation's nodes by id
         self.coalitions: list[Coalition] = []
         self.codelet_fired: dict[str, int] = {}  # codelet id -> tick it last formed a coalition
+        self.expectations: dict[str, ExpectationCodelet] = {}  # the expectation codelets by id
         self.broadcasts = 0
         self.last_broadcast: int | None = None
         self.last_arrival: int | None = None
@@ -137,11 +216,13 @@ class GlobalWorkspaceCore(Core):
         self._order = 0
 
     # ----- coalitions ----------------------------------------------------------------
-    def add(self, codelet: str, nodes: list[dict[str, Any]], activation: float, tick: int) -> None:
+    def add(
+        self, codelet: str, nodes: list[dict[str, Any]], activation: float, tick: int, point: str | None = None
+    ) -> None:
         """A new coalition joins the competition, unless it is already at or under the removal threshold."""
         if activation <= self.p.removal_threshold:
             return
-        self.coalitions.append(Coalition(codelet, nodes, min(1.0, max(0.0, activation)), tick, self._order))
+        self.coalitions.append(Coalition(codelet, nodes, min(1.0, max(0.0, activation)), tick, self._order, point))
         self._order += 1
         self.last_arrival = tick
 
@@ -164,6 +245,32 @@ class GlobalWorkspaceCore(Core):
             mean = sum(n["activation"] for n in content) / len(content)
             self.add(codelet.id, content, self.base[codelet.id] * mean, tick)
             self.codelet_fired[codelet.id] = tick
+
+    def run_expectations(self, tick: int) -> None:
+        """Each expectation codelet forms a coalition for every point that holds and is not yet broadcast."""
+        for codelet in (self.expectations[k] for k in sorted(self.expectations)):
+            present = codelet.present(self.situation)
+            codelet.seen.update(present)
+            for point in codelet.points:
+                if point.id in codelet.aware or not codelet.holds(point, present):
+                    continue
+                fired = codelet.fired.get(point.id)
+                if fired is not None and tick - fired < codelet.refractory:
+                    continue
+                mean = sum(self.situation[n]["activation"] for n in point.looks_for) / len(point.looks_for)
+                node = {"id": point.id, "activation": mean, "behavior": codelet.behavior}
+                self.add(codelet.id, [node], codelet.base_activation * mean, tick, point.id)
+                codelet.fired[point.id] = tick
+
+    def broadcast_point(self, won: Coalition) -> None:
+        """The agent is aware of a check point: its other coalitions leave; an end point ends the codelet."""
+        codelet = self.expectations.get(won.codelet)
+        if codelet is None or won.point is None:
+            return
+        codelet.aware.add(won.point)
+        self.coalitions = [c for c in self.coalitions if (c.codelet, c.point) != (won.codelet, won.point)]
+        if won.point in codelet.ends:
+            del self.expectations[won.codelet]
 
     # ----- triggers ------------------------------------------------------------------
     def trigger(self, tick: int) -> str | None:
@@ -190,7 +297,7 @@ class GlobalWorkspaceCore(Core):
 
     # ----- the step ------------------------------------------------------------------
     def step(self, tick: int, inputs: Inputs) -> Outputs:
-        """Decay, take the situation and expectations, run the codelets, maybe broadcast."""
+        """Decay, take the situation and new expectation codelets, run the codelets, maybe broadcast."""
         if self.start is None:
             self.start = tick
         self.decay(0 if self.last_tick is None else tick - self.last_tick)
@@ -200,15 +307,18 @@ class GlobalWorkspaceCore(Core):
             nodes = _clean_nodes(situations[-1].body.get("nodes"))
             self.situation = {n["id"]: n for n in nodes}
         for message in inputs.get("expectation", []):
-            codelet, activation = message.body.get("codelet"), _activation(message.body.get("activation"))
-            if isinstance(codelet, str) and activation is not None:
-                self.add(codelet, _clean_nodes(message.body.get("nodes")), activation, tick)
+            codelet = ExpectationCodelet.from_body(message.body)
+            if codelet is not None:
+                self.expectations[codelet.id] = codelet  # a newer one of the same name replaces it
+                self.coalitions = [c for c in self.coalitions if c.codelet != codelet.id]
         self.run_codelets(tick)
+        self.run_expectations(tick)
         name = self.trigger(tick)
         if name is None:
             return {}
         won = self.winner()
         self.coalitions.remove(won)
+        self.broadcast_point(won)
         body = {
             "coalition": {"codelet": won.codelet, "nodes": won.nodes, "activation": won.activation},
             "trigger": name,

@@ -1,5 +1,21 @@
 """Perceptual Associative Memory: nodes, links, feature bindings and the percept (Dong 2016, ch. 2)."""
 
-from .core import FeatureBinding, PamLink, PamNode, PerceptionCore, PerceptionParams, SemanticAttribute
+from .core import (
+    BaseLevelLearningParams,
+    FeatureBinding,
+    PamLink,
+    PamNode,
+    PerceptionCore,
+    PerceptionParams,
+    SemanticAttribute,
+)
 
-__all__ = ["FeatureBinding", "PamLink", "PamNode", "PerceptionCore", "PerceptionParams", "SemanticAttribute"]
+__all__ = [
+    "BaseLevelLearningParams",
+    "FeatureBinding",
+    "PamLink",
+    "PamNode",
+    "PerceptionCore",
+    "PerceptionParams",
+    "SemanticAttribute",
+]

@@ -13,7 +13,17 @@ Workspace (Dong 2016, ch. 2). The mechanics follow the LIDA Framework's PAM:
   propagation threshold 0.05);
 - current activation decays linearly per tick (``LinearDecayStrategy``);
 - total activation = min(1, base-level + current); nodes whose total reaches the percept
-  threshold (Framework default 0.7) form the percept, published every step it is not empty.
+  threshold (Framework default 0.7) form the percept, published every step it is not empty,
+  and once, empty, on the step it became empty (so the workspace's perceptual buffer empties);
+- the conscious broadcast reaches PAM (port ``broadcast``), which learns from it by the
+  declared ``learning``: ``"none"`` (the Framework's PAM leaves learning a to-do), or
+  ``"base_level"``: each PAM node in a broadcast has its base-level activation reinforced by
+  ``base_level.rate`` x its activation there (the Framework's linear excite strategy on
+  ``reinforceBaseLevelActivation``), up to ``base_level.maximum``, which stays under the
+  percept threshold so that a learnt node is recognised sooner but never without its
+  features; the learnt part decays linearly by ``base_level.decay`` per tick, down to the
+  node's declared base-level. Long-term memory kept in the process (a new run starts from
+  the declaration).
 
 A semantic attribute turns a sensed quantity into a category on a node, e.g. the
 object's width (feature ``object_width``) into ``size = "small"`` below 0.03 m: the
@@ -25,7 +35,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, Protocol
 
 from services.runtime import Core, Inputs, ModuleParams, Outputs
 from services.runtime.declarations import check_activations, check_unique
@@ -122,6 +132,21 @@ class SemanticAttribute:
 
 
 @dataclass(frozen=True)
+class BaseLevelLearningParams:
+    """How the broadcast reinforces PAM nodes' base-level activations (``learning = "base_level"``)."""
+
+    rate: float = 0.1  # base-level gained per broadcast, x the node's activation in it
+    decay: float = 0.0  # learnt base-level lost per tick (down to the declared base-level)
+    maximum: float = 0.5  # learnt base-level stays at or under this (under the percept threshold)
+
+    def check(self) -> None:
+        """Activations in [0, 1]; a decay >= 0."""
+        check_activations(self, "rate", "maximum")
+        if not self.decay >= 0.0:
+            raise ValueError(f"decay: expected a number >= 0, got {self.decay!r}")
+
+
+@dataclass(frozen=True)
 class PerceptionParams(ModuleParams):
     """PAM's parameters: its nodes, links, feature bindings and semantic attributes, and the Framework's rates."""
 
@@ -132,11 +157,25 @@ class PerceptionParams(ModuleParams):
     percept_threshold: float = 0.7  # total activation a node needs to join the percept (Framework default)
     upscale: float = 0.6  # share of a node's total activation passed to its parents (Framework default)
     propagation_threshold: float = 0.05  # total activation a node needs to pass any on (Framework default)
+    learning: Literal["none", "base_level"] = "none"  # how the broadcast changes PAM (none: it does not)
+    base_level: BaseLevelLearningParams = field(default_factory=BaseLevelLearningParams)  # base-level learning's
 
     def check(self) -> None:
-        """Every reference names a declared node; thresholds are activations."""
+        """Every reference names a declared node; thresholds are activations; the learning is known."""
         super().check()
         check_activations(self, "percept_threshold", "upscale", "propagation_threshold")
+        if self.learning not in LEARNING:
+            expected = ", ".join(repr(k) for k in LEARNING)
+            raise ValueError(f"learning: expected one of {expected}, got {self.learning!r}")
+        try:
+            self.base_level.check()
+        except ValueError as exc:
+            raise ValueError(f"base_level.{exc}") from None
+        if self.learning == "base_level" and not self.base_level.maximum < self.percept_threshold:
+            raise ValueError(
+                f"base_level.maximum: expected a number under percept_threshold ({self.percept_threshold!r}), "
+                f"got {self.base_level.maximum!r}"
+            )
         ids = check_unique(self.nodes, "nodes")
         refs = [(f"links[{i}].source", link.source) for i, link in enumerate(self.links)]
         refs += [(f"links[{i}].sink", link.sink) for i, link in enumerate(self.links)]
@@ -145,6 +184,60 @@ class PerceptionParams(ModuleParams):
         for where, ref in refs:
             if ref not in ids:
                 raise ValueError(f"{where}: expected a declared node id, got {ref!r}")
+
+
+# ----- learning from the broadcast: one small interface, two implementations --------------
+class Learning(Protocol):
+    """What PAM does with the conscious broadcast."""
+
+    def learn(self, base: dict[str, float], content: list[dict[str, Any]]) -> None:
+        """Change base-level activations (by node id) from one broadcast's nodes."""
+        ...
+
+    def decay(self, base: dict[str, float], ticks: int) -> None:
+        """Let learnt base-level activations fade over `ticks`."""
+        ...
+
+
+class NoLearning:
+    """The broadcast changes nothing in PAM."""
+
+    def __init__(self, params: PerceptionParams) -> None:
+        pass
+
+    def learn(self, base: dict[str, float], content: list[dict[str, Any]]) -> None:
+        pass
+
+    def decay(self, base: dict[str, float], ticks: int) -> None:
+        pass
+
+
+class BaseLevelLearning:
+    """Broadcast nodes' base-level activations are reinforced; the learnt part decays linearly."""
+
+    def __init__(self, params: PerceptionParams) -> None:
+        self.p = params.base_level
+        self.floor = {n.id: n.base_activation for n in params.nodes}  # the declared base-levels
+
+    def learn(self, base: dict[str, float], content: list[dict[str, Any]]) -> None:
+        for node in content:
+            node_id, activation = node.get("id"), node.get("activation")
+            if node_id in base and _finite(activation):
+                ceiling = max(self.floor[node_id], self.p.maximum)
+                gained = self.p.rate * min(1.0, max(0.0, float(activation)))
+                base[node_id] = min(ceiling, base[node_id] + gained)
+
+    def decay(self, base: dict[str, float], ticks: int) -> None:
+        if ticks <= 0 or self.p.decay == 0.0:
+            return
+        for node_id, value in base.items():
+            base[node_id] = max(self.floor[node_id], value - self.p.decay * ticks)
+
+
+LEARNING: dict[str, type[NoLearning] | type[BaseLevelLearning]] = {
+    "none": NoLearning,
+    "base_level": BaseLevelLearning,
+}
 
 
 class PerceptionCore(Core):
@@ -162,7 +255,9 @@ class PerceptionCore(Core):
         for link in params.links:
             self.parents[link.source].append(link)
         self.sensed: dict[str, float] = {}  # latest value of each feature a semantic attribute reads
+        self.learning: Learning = LEARNING[params.learning](params)
         self.last_tick: int | None = None
+        self._published = False
 
     # ----- activation --------------------------------------------------------------
     def total(self, node: str) -> float:
@@ -238,16 +333,28 @@ class PerceptionCore(Core):
         return {"nodes": nodes, "links": links}
 
     def step(self, tick: int, inputs: Inputs) -> Outputs:
-        """Decay for the ticks since the last step, take the features, publish the percept."""
+        """Decay for the ticks since the last step, learn from broadcasts, take the features, publish the percept."""
         if self.last_tick is not None:
             self.decay(tick - self.last_tick)
+            self.learning.decay(self.base, tick - self.last_tick)
         self.last_tick = tick
+        for message in inputs.get("broadcast", []):
+            coalition = message.body.get("coalition")
+            nodes = coalition.get("nodes") if isinstance(coalition, dict) else None
+            if isinstance(nodes, list):
+                self.learning.learn(self.base, [n for n in nodes if isinstance(n, dict)])
         for message in inputs.get("features", []):
             features = message.body.get("features")
             if isinstance(features, dict):
                 self.receive(features)
         percept = self.percept()
-        return {"percept": [percept]} if percept["nodes"] else {}
+        if percept["nodes"]:
+            self._published = True
+            return {"percept": [percept]}
+        if self._published:
+            self._published = False
+            return {"percept": [percept]}
+        return {}
 
 
 def _finite(value: Any) -> bool:

@@ -7,10 +7,13 @@ situation; Action Selection picks one behavior, which goes to the SMS (Dong 2016
 The mechanics follow the LIDA Framework (``ProceduralMemoryImpl``, ``BasicActionSelection``)
 and its defaults:
 
-- a broadcast recruits every scheme with a context node in its content; the scheme's
-  activation is the fraction of its context present x their mean activation (that is,
-  the sum of the present context nodes' activations / the size of the context) plus its
-  base-level activation, at most 1;
+- a broadcast recruits every scheme with a context node in its content, and every scheme
+  with a result node in it that the broadcast marks desirable (a ``desirability`` attribute
+  above 0: a goal; the Framework's adding list); the scheme's activation is
+  ``context_weight`` x the sum of the present context nodes' activations / the size of the
+  context, plus ``result_weight`` x the sum of the present result nodes' desirabilities /
+  the size of the result (the Framework's ``contextWeight`` and ``addingListWeight``, both
+  1), plus its base-level activation, at most 1;
 - a recruited scheme at or over the selection threshold (0.1) is instantiated: a
   behavior with the scheme's activation and its variables bound from the broadcast's
   nodes (``"node.attribute"``; ``"node.id"`` is the node's id); a binding whose node or
@@ -19,6 +22,14 @@ and its defaults:
 - waiting behaviors decay linearly (0.005 per tick, ours) and leave at or under the
   removal threshold (0.1); the chosen behavior is published and leaves the pool (so it is
   not chosen twice; the Framework leaves it to decay).
+
+A scheme may declare an ``expectation``: the check points of its expected result (Dong
+2016, ch. 4, lines 977-985). When action selection chooses one of its behaviors it creates
+the expectation codelet, an attention codelet holding those check points and the
+behavior's id, and publishes it on ``expectation`` for the global workspace's attention
+codelets. The behavior is then under way: the scheme is not instantiated again (its other
+waiting behaviors leave) until a broadcast carries one of the codelet's ``ends`` points for
+that behavior (e.g. final: the grip is done; stuck: it failed), which ends it.
 
 One of two action selections, by ``selection``, chooses among the waiting behaviors behind
 the same messages (broadcasts in, the chosen behavior out):
@@ -45,9 +56,64 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
 from services.runtime import Core, Inputs, ModuleParams, Outputs
-from services.runtime.declarations import check_unique
+from services.runtime.declarations import check_activations, check_unique
 
 from .behavior_network import BehaviorNetwork, BehaviorNetworkParams, Module
+
+
+@dataclass(frozen=True)
+class CheckPoint:
+    """A check point of a scheme's expected result: a pattern the expectation codelet looks for."""
+
+    id: str  # the check point's name, e.g. "holding"
+    looks_for: list[str]  # node ids that must all be in the situation
+    absent: list[str] = field(default_factory=list)  # node ids none of which may be in it
+    seen: list[str] = field(default_factory=list)  # node ids each in it at some step since the codelet was made
+    unseen: list[str] = field(default_factory=list)  # node ids none of which was in it since then
+
+    def check(self) -> None:
+        """It must look for something."""
+        if not self.id:
+            raise ValueError(f"id: expected a non-empty string, got {self.id!r}")
+        if not self.looks_for:
+            raise ValueError(f"looks_for: expected a non-empty list of node ids, got {self.looks_for!r}")
+
+    def body(self) -> dict[str, Any]:
+        """As in the expectation_codelet message (empty lists left out)."""
+        out: dict[str, Any] = {"id": self.id, "looks_for": list(self.looks_for)}
+        for name in ("absent", "seen", "unseen"):
+            if getattr(self, name):
+                out[name] = list(getattr(self, name))
+        return out
+
+
+@dataclass(frozen=True)
+class Expectation:
+    """The expectation codelet action selection makes when it selects a behavior of the scheme."""
+
+    points: list[CheckPoint]  # the check points of the expected result
+    ends: list[str] = field(default_factory=list)  # points whose broadcast ends the behavior
+    codelet: str = ""  # the codelet's name (default "expectation:<scheme id>")
+    base_activation: float = 1.0  # its base-level activation (Framework default codelet activation)
+    refractory: int = 50  # ticks between its coalitions for one point (Framework default codelet refractory)
+    threshold: float = 0.0  # a node counts as in the situation at or over this activation (0: whenever there)
+
+    def check(self) -> None:
+        """Points with unique ids; ends name points; activations in [0, 1]."""
+        if not self.points:
+            raise ValueError("points: expected at least one check point")
+        for i, point in enumerate(self.points):
+            try:
+                point.check()
+            except ValueError as exc:
+                raise ValueError(f"points[{i}].{exc}") from None
+        ids = check_unique(self.points, "points")
+        for i, end in enumerate(self.ends):
+            if end not in ids:
+                raise ValueError(f"ends[{i}]: expected one of the points ({', '.join(sorted(ids))}), got {end!r}")
+        check_activations(self, "base_activation", "threshold")
+        if self.refractory < 0:
+            raise ValueError(f"refractory: expected an integer >= 0, got {self.refractory!r}")
 
 
 @dataclass(frozen=True)
@@ -61,9 +127,10 @@ class Scheme:
     base_activation: float = 0.0  # base-level activation: how reliably the action gives the result, in [0, 1]
     bindings: dict[str, str] = field(default_factory=dict)  # variable -> "node_id.attribute" of the broadcast
     deletes: list[str] = field(default_factory=list)  # node ids its action makes false (the behavior network's)
+    expectation: Expectation | None = None  # the check points its expectation codelet looks for, if any
 
     def check(self) -> None:
-        """A context to match, an action, bindings of the form node.attribute."""
+        """A context to match, an action, bindings of the form node.attribute, a sound expectation."""
         if not self.context:
             raise ValueError(f"context: expected a non-empty list of node ids, got {self.context!r}")
         if not self.action:
@@ -74,6 +141,26 @@ class Scheme:
             node, _, attribute = path.rpartition(".")
             if not node or not attribute:
                 raise ValueError(f'bindings.{variable}: expected "node_id.attribute", got {path!r}')
+        if self.expectation is not None:
+            try:
+                self.expectation.check()
+            except ValueError as exc:
+                raise ValueError(f"expectation.{exc}") from None
+
+    def codelet(self, behavior: str) -> dict[str, Any] | None:
+        """The expectation codelet for one of its behaviors, as the expectation_codelet message (None: none)."""
+        e = self.expectation
+        if e is None:
+            return None
+        return {
+            "id": e.codelet or f"expectation:{self.id}",
+            "behavior": behavior,
+            "base_activation": e.base_activation,
+            "refractory": e.refractory,
+            "threshold": e.threshold,
+            "points": [p.body() for p in e.points],
+            "ends": list(e.ends),
+        }
 
 
 @dataclass(frozen=True)
@@ -82,6 +169,8 @@ class ProceduralParams(ModuleParams):
 
     schemes: list[Scheme] = field(default_factory=list)  # the schemes of Procedural Memory
     selection_threshold: float = 0.1  # scheme activation needed to instantiate it (Framework default)
+    context_weight: float = 1.0  # weight of the context's match in a scheme's activation (Framework default)
+    result_weight: float = 1.0  # weight of the result's desirability in it (the Framework's addingListWeight)
     behavior_decay: float = 0.005  # activation a waiting behavior loses per tick (ours)
     removal_threshold: float = 0.1  # at or under this a waiting behavior is dropped (Framework default)
     selection: Literal["basic", "behavior_network"] = "basic"  # the Framework's basic selection or Maes' network
@@ -108,7 +197,7 @@ class ProceduralParams(ModuleParams):
                 f"threshold_minimum: expected at most candidate_threshold ({self.candidate_threshold!r}), "
                 f"got {self.threshold_minimum!r}"
             )
-        for name in ("threshold_decay", "behavior_decay"):
+        for name in ("threshold_decay", "behavior_decay", "context_weight", "result_weight"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name}: expected a number >= 0, got {getattr(self, name)!r}")
         if self.refractory < 0:
@@ -150,6 +239,12 @@ def _activation(value: Any) -> float | None:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         return None
     return min(1.0, max(0.0, float(value)))
+
+
+def _desirability(node: dict[str, Any]) -> float:
+    """A node's desirability (how much it is wanted, as a goal), 0 when it has none."""
+    value = _activation(node.get("desirability"))
+    return 0.0 if value is None else value
 
 
 def _scalar(value: Any) -> bool:
@@ -252,14 +347,19 @@ class ProceduralCore(Core):
         self.instantiated = 0
         self.last_tick: int | None = None
         self.selector: Selection = SELECTORS[params.selection](params)
+        self.schemes = {s.id: s for s in params.schemes}
+        self.under_way: dict[str, str] = {}  # scheme id -> its behavior under way (schemes with an expectation)
 
     # ----- procedural memory --------------------------------------------------------
     def scheme_activation(self, scheme: Scheme, content: Content) -> float | None:
-        """A scheme's activation from a broadcast's content (None: no context node in it)."""
+        """A scheme's activation from a broadcast's content (None: neither its context nor a desired result in it)."""
         present = [content[n]["activation"] for n in scheme.context if n in content]
-        if not present:
+        desired = [d for n in scheme.result if n in content and (d := _desirability(content[n])) > 0.0]
+        if not present and not desired:
             return None
-        return min(1.0, sum(present) / len(scheme.context) + self.base[scheme.id])
+        by_context = self.p.context_weight * sum(present) / len(scheme.context)
+        by_result = self.p.result_weight * sum(desired) / len(scheme.result) if desired else 0.0
+        return min(1.0, by_context + by_result + self.base[scheme.id])
 
     @staticmethod
     def bind(scheme: Scheme, content: Content) -> dict[str, Any]:
@@ -284,8 +384,10 @@ class ProceduralCore(Core):
         return content
 
     def recruit(self, content: Content) -> None:
-        """Instantiate every scheme the broadcast content activates enough."""
+        """Instantiate every scheme the broadcast content activates enough (none whose behavior is under way)."""
         for scheme in self.p.schemes:
+            if scheme.id in self.under_way:
+                continue
             activation = self.scheme_activation(scheme, content)
             if activation is None or activation < self.p.selection_threshold:
                 continue
@@ -299,6 +401,14 @@ class ProceduralCore(Core):
             )
             self.instantiated += 1
 
+    def end(self, content: Content) -> None:
+        """A broadcast that carries an end point of a behavior under way ends it."""
+        for node_id, node in content.items():
+            for scheme_id, behavior in list(self.under_way.items()):
+                expectation = self.schemes[scheme_id].expectation
+                if node.get("behavior") == behavior and expectation is not None and node_id in expectation.ends:
+                    del self.under_way[scheme_id]
+
     def decay(self, ticks: int) -> None:
         """Linear decay of waiting behaviors over `ticks`, then removal at or under the threshold."""
         if ticks > 0:
@@ -308,7 +418,7 @@ class ProceduralCore(Core):
 
     # ----- the step -----------------------------------------------------------------
     def step(self, tick: int, inputs: Inputs) -> Outputs:
-        """Decay, recruit schemes for each broadcast, then let the selection choose at most one behavior."""
+        """Decay, end and recruit by each broadcast, then let the selection choose at most one behavior."""
         self.decay(0 if self.last_tick is None else tick - self.last_tick)
         self.last_tick = tick
         latest: Content | None = None
@@ -316,10 +426,17 @@ class ProceduralCore(Core):
             coalition = message.body.get("coalition")
             if isinstance(coalition, dict):
                 latest = self.content(coalition)
+                self.end(latest)
                 self.recruit(latest)
         choice = self.selector.choose(tick, self.behaviors, latest)
         if choice is None:
             return {}
         chosen, activation = choice
         self.behaviors.remove(chosen)
-        return {"behavior": [chosen.body(min(1.0, max(0.0, activation)))]}
+        outputs: Outputs = {"behavior": [chosen.body(min(1.0, max(0.0, activation)))]}
+        codelet = chosen.scheme.codelet(chosen.id)
+        if codelet is not None:  # the behavior is under way; its expectation codelet goes to attention
+            self.under_way[chosen.scheme.id] = chosen.id
+            self.behaviors = [b for b in self.behaviors if b.scheme.id != chosen.scheme.id]
+            outputs["expectation"] = [codelet]
+        return outputs

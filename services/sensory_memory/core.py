@@ -6,7 +6,9 @@ the sensory data straight to action execution (Dong 2016, ch. 2 and its footnote
 
 Here each sensor frame is read once, when it arrives: every declared detector gives one
 feature (published on ``features``), and the frame's raw values are flattened into one
-map (published on ``dorsal``, with the tick of the frame). The core keeps no state.
+map (published on ``dorsal``, with the tick of the frame). The only state the core keeps
+is what the detectors that compare frames read before: the previous frame (``steady``) and
+the first one, the initial situation (``initial``, ``moved``).
 
 A detector reads a *source*:
 
@@ -22,6 +24,14 @@ and applies an *op*:
 - ``lt`` / ``gt``: 1 if the value is below / above ``thresholds[0]``, else 0;
 - ``between``: 1 if ``thresholds[0] <= value < thresholds[1]`` (half open), else 0;
 - ``present``: 1 if the source has a value in this frame, else 0;
+- ``outside``: 1 unless ``thresholds[0] <= value < thresholds[1]`` (the complement of
+  ``between``), else 0;
+- ``steady``: 1 if every value of the source differs from its value in the previous frame by
+  at most ``thresholds[0]`` (nothing moved), else 0 (and 0 on the first frame);
+- ``initial``: 1 if every value of the source is within ``thresholds[0]`` of its value in the
+  first frame sensory memory received (as in the initial situation), else 0;
+- ``moved``: 1 if some value of the source is more than ``thresholds[0]`` from its value in the
+  first frame, else 0;
 - ``value``: the value itself (a number, not necessarily in [0, 1]); left out of the
   features when the source has none.
 
@@ -40,11 +50,13 @@ from typing import Any, Literal
 
 from services.runtime import Core, Inputs, ModuleParams, Outputs
 
-Op = Literal["lt", "gt", "between", "present", "value"]
+Op = Literal["lt", "gt", "between", "outside", "steady", "initial", "moved", "present", "value"]
 
 _SOURCE = re.compile(r"^(stimuli:[^\s]+|[A-Za-z0-9_*]+(\.[A-Za-z0-9_*]+)*)$")
 _REFERENCE = re.compile(r"^\s*([A-Za-z0-9_]+(?:\.[A-Za-z0-9_]+)*)\s*(?:([+-])\s*(\d+(?:\.\d*)?(?:[eE][+-]?\d+)?))?\s*$")
-_THRESHOLD_COUNT = {"lt": 1, "gt": 1, "between": 2, "present": 0, "value": 0}
+_THRESHOLD_COUNT = {"lt": 1, "gt": 1, "between": 2, "outside": 2, "present": 0, "value": 0}
+_THRESHOLD_COUNT |= {"steady": 1, "initial": 1, "moved": 1}
+_COMPARING = {"steady": "previous", "initial": "first", "moved": "first"}  # ops reading an earlier frame
 
 
 @dataclass(frozen=True)
@@ -53,7 +65,7 @@ class Detector:
 
     name: str  # the feature's name in the features message
     source: str  # what it reads: a dotted path, "vision.count", "vision.nearest.<field>" or "stimuli:<name>"
-    op: Op = "gt"  # lt, gt, between, present or value
+    op: Op = "gt"  # lt, gt, between, outside, steady, initial, moved, present or value
     thresholds: list[float | str] = field(default_factory=list)  # numbers or "path [+-] offset" references
 
     def check(self) -> None:
@@ -174,8 +186,12 @@ def _threshold(view: dict[str, Any], threshold: float | str) -> float | None:
     return values[0] - delta if sign == "-" else values[0] + delta
 
 
-def detect(detector: Detector, view: dict[str, Any]) -> float | None:
-    """One detector's feature in a frame view (None: a value detector with nothing to read)."""
+def detect(detector: Detector, view: dict[str, Any], before: list[float] | None = None) -> float | None:
+    """One detector's feature in a frame view (None: a value detector with nothing to read).
+
+    `before` is what the source read in the earlier frame the op compares with (``steady``: the
+    previous one; ``initial``, ``moved``: the first one).
+    """
     values = resolve(view, detector.source)
     if detector.op == "value":
         return max(values) if values else None
@@ -188,6 +204,13 @@ def detect(detector: Detector, view: dict[str, Any]) -> float | None:
         hit = any(v < bounds[0] for v in values)
     elif detector.op == "gt":
         hit = any(v > bounds[0] for v in values)
+    elif detector.op == "outside":
+        hit = any(not bounds[0] <= v < bounds[1] for v in values)
+    elif detector.op in _COMPARING:
+        if before is None or not len(before) == len(values) > 0:
+            return 0.0
+        off = [abs(v - w) for v, w in zip(values, before, strict=True)]
+        hit = any(d > bounds[0] for d in off) if detector.op == "moved" else all(d <= bounds[0] for d in off)
     else:
         hit = any(bounds[0] <= v < bounds[1] for v in values)
     return 1.0 if hit else 0.0
@@ -224,13 +247,19 @@ class SensoryMemoryCore(Core):
     def __init__(self, params: SensoryMemoryParams, seed: int) -> None:
         super().__init__(params, seed)
         self.detectors = list(params.detectors)
+        self.before: dict[str, list[float]] = {}  # a comparing detector's source values in its earlier frame
 
     def features(self, frame: dict[str, Any]) -> dict[str, float]:
         """Every detector's feature for one frame body."""
         view = frame_view(frame)
         out = {}
         for detector in self.detectors:
-            value = detect(detector, view)
+            keeps = _COMPARING.get(detector.op)
+            if keeps == "first" and not self.before.get(detector.name):  # the first frame with a reading
+                self.before[detector.name] = resolve(view, detector.source)
+            value = detect(detector, view, self.before.get(detector.name))
+            if keeps == "previous":
+                self.before[detector.name] = resolve(view, detector.source)
             if value is not None:
                 out[detector.name] = value
         return out

@@ -14,8 +14,10 @@ configurations:
   targets by the kinematics of Eq. 1-9 (``kinematics.py``) from the SMS's own pose estimate
   (started from the sensed joints), its hand line's commands into a gripper target;
 - *update* re-binds the aperture during execution;
-- awareness of execution: the plan's expectation codelet reports its check points
-  (initial, final, holding, stuck) as coalitions on ``expectation``;
+- the plan's own check points (the network's ``[expectation]`` table) mark it finished once
+  it is back home (``final``), which ``restart`` reads; the agent's awareness of execution is
+  not the SMS's: the expectation codelet that action selection makes with the behavior
+  recognises the check points from what perception and the workspace hold;
 - a behavior whose action is one of ``stop_actions`` stops the running plan: the arm holds
   still until a new behavior.
 
@@ -95,14 +97,14 @@ class RunningPlan:
     specified: Specified
     started: int  # tick
     stopped: bool = False
-    finished: bool = False  # its expectation codelet found the final situation
+    finished: bool = False  # its check points found the final situation
     gripper: float | None = None  # the last gripper target sent
     last: StepResult | None = None  # the last online-control step
     last_tick: int | None = None
 
 
 class SmsCore(Core):
-    """MPT selection, specification, online control, update and the expectation codelet."""
+    """MPT selection, specification, online control and update."""
 
     Params = SmsParams
     params: SmsParams
@@ -205,13 +207,7 @@ class SmsCore(Core):
                 elif line == "hand":
                     r.gripper = self._gripper(emission.verb, emission.args, r.gripper)
                     commands.append({"motor": "gripper", "value": r.gripper})
-            codelet = r.plan.network.expectation
             r.finished = r.finished or "final" in result.found
-            if result.found and codelet is not None:
-                nodes = [{"id": point, "activation": 1.0} for point in result.found]
-                outputs.setdefault("expectation", []).append(
-                    {"codelet": codelet.codelet, "nodes": nodes, "activation": codelet.activation}
-                )
         if commands:
             plan = ",".join(r.template for r in running)
             module = taken.get("arm") or next(iter(taken.values()))  # the arm's module, else the hand's

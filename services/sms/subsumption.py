@@ -24,7 +24,8 @@ A network file (TOML, see ``networks/grip.toml``) declares a motor plan template
   ``"input" = "output"`` (one wire per input) or an array of ``{from, to}`` tables;
 - ``levels``: every module and node in one level, ordered bottom-up by priority; a node's
   higher input must not come from a lower level than its lower input;
-- ``expectation`` (optional): the expectation codelet's check points (see ``CodeletSpec``).
+- ``expectation`` (optional): the plan's check points (see ``CodeletSpec``), its own record of
+  its progress (the SMS reads ``final``).
 
 Each step of a motor plan (an MPT instance with its values bound) every module runs once
 on the same data, then the wires and nodes resolve, so each line gets at most one command:
@@ -136,15 +137,15 @@ class Level:
 
 @dataclass(frozen=True)
 class CodeletSpec:
-    """An expectation codelet: check points evaluated each step on the plan's data.
+    """A plan's check points, evaluated each step on the plan's data.
 
-    ``points`` maps a check point (e.g. ``holding``) to its condition; a point is *found*
-    on the first step its condition holds, and the codelet reports it (once per plan).
-    ``vars``/``track`` work as in modules (memory such as "the hand has left home").
+    ``points`` maps a check point (e.g. ``final``) to its condition; a point is *found* on
+    the first step its condition holds (once per plan). ``vars``/``track`` work as in modules
+    (memory such as "the hand has left home"). The agent's awareness of its execution does
+    not come from here: the expectation codelet of the behavior (action selection's, in the
+    global workspace) recognises its check points from perception and the workspace.
     """
 
-    codelet: str
-    activation: float
     vars: Mapping[str, float]
     track: tuple[tuple[str, Expression], ...]
     points: tuple[tuple[str, Expression], ...]
@@ -442,11 +443,7 @@ def _module(
 def _codelet(r: _Reader, spec: Any, known: set[str], taken: dict) -> CodeletSpec:
     where = "expectation"
     table = r.table(spec, where)
-    r.keys(table, where, ("codelet", "activation", "vars", "track", "points", "doc"), ("codelet", "points"))
-    codelet = r.string(table["codelet"], f"{where}.codelet")
-    activation = r.number(table.get("activation", 1.0), f"{where}.activation")
-    if not 0.0 <= activation <= 1.0:
-        raise r.fail(f"{where}.activation", f"expected a number in [0, 1], got {activation!r}")
+    r.keys(table, where, ("vars", "track", "points", "doc"), ("points",))
     variables = r.numbers(table.get("vars", {}), f"{where}.vars")
     for v in variables:
         if v in known or v in BUILTINS:
@@ -459,7 +456,7 @@ def _codelet(r: _Reader, spec: Any, known: set[str], taken: dict) -> CodeletSpec
     )
     if not points:
         raise r.fail(f"{where}.points", "expected at least one check point")
-    return CodeletSpec(codelet, activation, variables, track, points)
+    return CodeletSpec(variables, track, points)
 
 
 def _wire_list(r: _Reader, raw: Any) -> list[tuple[str, str, str, str]]:

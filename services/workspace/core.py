@@ -12,9 +12,16 @@ help update the situation (Dong 2016, ch. 2). Here:
   the CSM with its links (the Framework's ``isRemovable``);
 - each broadcast joins the queue (the last ``queue_length`` are kept) and its content is
   refreshed in the CSM: merged in like a percept, once, when it arrives;
-- a structure-building codelet whose required nodes are all in the CSM builds (or
-  refreshes) its composite node, with activation = the codelet's activation x the mean
-  activation of the required nodes, linked from each of them;
+- a structure-building codelet reads the workspace's buffers as the Framework's do: the CSM
+  (``requires``: nodes that must all be there), the conscious contents queue (``conscious``:
+  nodes that must be in one of the broadcasts it keeps, i.e. that the agent has attended to)
+  and the perceptual buffer, the latest percept (``unperceived``: nodes it must not hold now).
+  While all of that holds it builds (or refreshes) its composite node in the CSM, with
+  activation = the codelet's activation x the mean activation of the required nodes, linked
+  from each of them, and with ``attributes`` bound from them (``"node.attribute"``, as scheme
+  bindings are; ``"node.id"`` is the node's id). With ``retract`` the node (and its links) is
+  taken down on the step its conditions stop holding, so that the structure stands only
+  while what it was built from does; without, it is left to decay (the Framework's way);
 - the situation is published every step in which the CSM is not empty, and once, empty,
   on the step it became empty, so that attention drops its copy.
 """
@@ -38,20 +45,33 @@ class StructureBuildingCodelet:
     requires: list[str]  # node ids that must all be in the CSM
     builds: str  # the id of the node it adds
     activation: float = 1.0  # scales the built node's activation (x mean activation of the required nodes)
+    conscious: list[str] = field(default_factory=list)  # node ids that must be in the conscious contents queue
+    unperceived: list[str] = field(default_factory=list)  # node ids the latest percept must not hold
+    attributes: dict[str, str] = field(default_factory=dict)  # attribute -> "node_id.attribute" of a required node
+    retract: bool = False  # take the built node down when its conditions stop holding (else it decays)
 
     def check(self) -> None:
-        """It needs something to require and an activation in [0, 1]."""
+        """It needs something to require, an activation in [0, 1], attributes read from required nodes."""
         if not self.requires:
             raise ValueError(f"requires: expected a non-empty list of node ids, got {self.requires!r}")
         if self.builds in self.requires:
             raise ValueError(f"builds: expected a node it does not require, got {self.builds!r}")
         if not 0.0 <= self.activation <= 1.0:
             raise ValueError(f"activation: expected a number in [0, 1], got {self.activation!r}")
+        for name, path in self.attributes.items():
+            node, _, attribute = path.rpartition(".")
+            if name in ("id", "activation", "built_by"):
+                raise ValueError(f"attributes.{name}: expected another attribute name, got {name!r}")
+            if node not in self.requires or not attribute:
+                raise ValueError(
+                    f'attributes.{name}: expected "node_id.attribute" of a required node '
+                    f"({', '.join(self.requires)}), got {path!r}"
+                )
 
 
 @dataclass(frozen=True)
 class WorkspaceParams(ModuleParams):
-    """The Workspace's parameters (the grip scenario needs no structure-building codelet)."""
+    """The Workspace's parameters: the CSM's rates, the queue's length, the structure-building codelets."""
 
     decay: float = 0.005  # activation a CSM node or link loses per tick (1.0 to 0.05 in 190 ticks)
     removal_threshold: float = 0.05  # at or under this activation a node or link leaves the CSM
@@ -94,6 +114,7 @@ class WorkspaceCore(Core):
         self.nodes: dict[str, dict[str, Any]] = {}  # id -> {"activation": a, **attributes}
         self.links: dict[tuple[str, str], dict[str, Any]] = {}  # (source, sink) -> {"activation": a, ...}
         self.queue: deque[dict[str, Any]] = deque(maxlen=params.queue_length)  # conscious contents, oldest first
+        self.perceived: set[str] = set()  # the perceptual buffer: node ids of the latest percept
         self.last_tick: int | None = None
         self._published = False
 
@@ -161,14 +182,38 @@ class WorkspaceCore(Core):
             if isinstance(link, dict):
                 self.merge_link(link)
 
+    def conscious(self) -> set[str]:
+        """Node ids in the conscious contents queue."""
+        return {
+            n["id"]
+            for body in self.queue
+            for n in body["coalition"].get("nodes") or []
+            if isinstance(n, dict) and isinstance(n.get("id"), str)
+        }
+
     def build_structures(self) -> None:
         """Run every structure-building codelet once."""
+        conscious = self.conscious() if any(c.conscious for c in self.p.codelets) else set()
         for codelet in self.p.codelets:
-            if not all(n in self.nodes for n in codelet.requires):
+            holds = (
+                all(n in self.nodes for n in codelet.requires)
+                and all(n in conscious for n in codelet.conscious)
+                and not any(n in self.perceived for n in codelet.unperceived)
+            )
+            if not holds:
+                if codelet.retract and self.nodes.get(codelet.builds, {}).get("built_by") == codelet.id:
+                    del self.nodes[codelet.builds]
+                    self.links = {k: v for k, v in self.links.items() if codelet.builds not in k}
                 continue
             mean = sum(self.nodes[n]["activation"] for n in codelet.requires) / len(codelet.requires)
             activation = codelet.activation * mean
-            self.merge_node({"id": codelet.builds, "activation": activation, "built_by": codelet.id})
+            node = {"id": codelet.builds, "activation": activation, "built_by": codelet.id}
+            for name, path in codelet.attributes.items():
+                source, _, attribute = path.rpartition(".")
+                value = source if attribute == "id" else self.nodes[source].get(attribute)
+                if value is not None:
+                    node[name] = value
+            self.merge_node(node)
             for required in codelet.requires:
                 self.merge_link({"source": required, "sink": codelet.builds, "activation": activation})
 
@@ -194,6 +239,9 @@ class WorkspaceCore(Core):
                 self.queue.append(message.body)
                 self.merge({"nodes": coalition.get("nodes")})
         percepts = inputs.get("percept", [])
+        if percepts:
+            nodes = percepts[-1].body.get("nodes") or []
+            self.perceived = {n["id"] for n in nodes if isinstance(n, dict) and isinstance(n.get("id"), str)}
         for message in percepts:  # after the broadcasts: a percept's attributes are fresher
             if self.p.integration_rate > 0:
                 self.integrate(message.body, elapsed // len(percepts))

@@ -72,24 +72,44 @@ def test_the_grip_declaration_is_what_the_readme_describes():
     # sensory memory's declared detectors
     detectors = {d.name for d in declared("sensory_memory").detectors}
     assert {"object_seen", "object_width", "touching", "wrist_bump", "beam_broken", "stop"} <= detectors
-    # PAM: upscale 0.6, the percept threshold 0.7, linear decay; the object's semantic size from its width
+    # PAM: upscale 0.6, the percept threshold 0.7, linear decay; the object's semantic size from its width;
+    # the grip's check points recognised from the arm's pose; the broadcast reinforces base-level activations
     pam = declared("perception")
     assert (pam.upscale, pam.percept_threshold) == (0.6, 0.7)
-    assert {n.id for n in pam.nodes} == {"object", "graspable", "touching", "holding", "stop"}
+    assert {n.id for n in pam.nodes} == {
+        "object",
+        "graspable",
+        "touching",
+        "holding",
+        "stop",
+        "at_home",
+        "away",
+        "stuck",
+    }
     assert all(n.decay > 0 for n in pam.nodes)
     assert [(s.node, s.attribute, s.labels) for s in pam.semantics] == [("object", "size", ["small", "large"])]
-    # the workspace builds its model from repeated percepts and keeps a conscious contents queue
-    assert declared("workspace").integration_rate > 0 and declared("workspace").queue_length > 0
-    # attention codelets for the object and the stop signal; the triggers with a refractory period
+    assert pam.learning == "base_level" and pam.base_level.maximum < pam.percept_threshold
+    # the workspace builds its model from repeated percepts and keeps a conscious contents queue, which the
+    # grasp target's structure-building codelet reads
+    workspace = declared("workspace")
+    assert workspace.integration_rate > 0 and workspace.queue_length > 0
+    assert [(c.builds, c.conscious) for c in workspace.codelets] == [("grasp_target", ["object"])]
+    # attention codelets for the object, the grasp target and the stop signal; the triggers with a refractory period
     gw = declared("global_workspace")
-    assert {c.id: c.looks_for for c in gw.codelets} == {"attend_object": ["object"], "attend_stop": ["stop"]}
+    assert {c.id: c.looks_for for c in gw.codelets} == {
+        "attend_object": ["object"], "attend_target": ["grasp_target"], "attend_stop": ["stop"],
+    }  # fmt: skip
     assert gw.refractory > 0 and gw.individual_threshold < gw.aggregate_threshold
-    # schemes whose context the broadcast matches, binding which object and its semantic size; basic selection
+    # schemes whose context the broadcast matches, binding which object and its semantic size; basic selection;
+    # the grip's expectation codelet with the four check points of its expected result
     procedural = declared("procedural")
     schemes = {s.id: s for s in procedural.schemes}
     assert procedural.selection == "basic" and set(schemes) == {"grip", "stop"}
-    assert schemes["grip"].context == ["object"] and schemes["grip"].result == ["holding"]
-    assert {"object": "object.id", "size": "object.size"}.items() <= schemes["grip"].bindings.items()
+    assert schemes["grip"].context == ["grasp_target"] and schemes["grip"].result == ["holding"]
+    assert {"object": "grasp_target.object", "size": "grasp_target.size"}.items() <= schemes["grip"].bindings.items()
+    expectation = schemes["grip"].expectation
+    assert [p.id for p in expectation.points] == ["initial", "holding", "stuck", "final"]
+    assert expectation.ends == ["final", "stuck"] and schemes["stop"].expectation is None
     # the SMS: the grip action selects Herbert's controller from Sensory Motor Memory; stop stops it;
     # Eq. 10 (x 1.2 minus the closed gap) and Eq. 11 (a rate in 1.0-1.1) for each size label PAM gives
     sms = declared("sms")
@@ -100,6 +120,27 @@ def test_the_grip_declaration_is_what_the_readme_describes():
     core = SmsCore(sms, 0)
     assert set(core.networks) == set(sms.templates.values())
     core.stop()
+
+
+def test_the_arm_pose_detectors_read_the_world_s_home_as_the_initial_situation():
+    """From the world's first frame (the arm at home): at home, not away, still once it has not moved."""
+    from services.runtime.declarations import build
+    from sim.core import SimCore
+
+    sim = SimCore(build(SimCore.Params, read(SCENARIOS / "grip.toml")["sim"], SCENARIOS / "grip.toml", "sim"), 0)
+    home = sim.step(0, {})["sensors"][0]
+    sim.stop()
+    assert max(abs(home["joints"][f"joint{i + 1}"] - h) for i, h in enumerate(declared("sms").home)) < 1e-3
+    memory = SensoryMemoryCore(declared("sensory_memory"), 0)
+    seen = memory.features(home)
+    assert (seen["arm_home"], seen["arm_away"], seen["arm_still"]) == (1.0, 0.0, 0.0)  # (still: no frame before)
+    assert memory.features(home)["arm_still"] == 1.0
+    for i in (1, 2, 3):
+        for off, near, far in ((0.019, 1.0, 0.0), (0.021, 0.0, 0.0), (0.201, 0.0, 1.0)):
+            moved = {**home, "joints": {**home["joints"], f"joint{i}": home["joints"][f"joint{i}"] - off}}
+            got = memory.features(moved)
+            assert (got["arm_home"], got["arm_away"], got["arm_still"]) == (near, far, 0.0), (i, off)
+            memory.features(home)
 
 
 def test_stop_extends_grip_and_changes_only_the_world():

@@ -69,7 +69,7 @@ def test_seeing_a_small_object_leads_to_a_grip_behavior_with_its_size_bound():
     assert within(tick, SELECTED), tick
     assert first["action"] == "grip" and first["scheme"] == "grip"
     assert first["bindings"] == {"object": "object", "size": "small", "width": 0.025}
-    assert first["context"] == ["object"] and first["result"] == ["holding"]
+    assert first["context"] == ["grasp_target"] and first["result"] == ["holding"]
     assert 0.0 <= first["activation"] <= 1.0
     # one hop per tick: frame 0 -> features 1; then each module publishes on its own phase (period 10),
     # one tick after the module it consumes from: percept 2, situation 3, broadcast 4, behavior 5

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from services.procedural import ProceduralCore, ProceduralParams, Scheme
+from services.procedural import CheckPoint, Expectation, ProceduralCore, ProceduralParams, Scheme
 from tests.support.declared import declared
 
 from .harness import message, schema_errors
@@ -55,25 +55,29 @@ def test_the_selection_threshold_binds():
     assert [b.activation for b in core.behaviors] == [pytest.approx(0.3)]
 
 
-def test_the_grip_behavior_binds_the_object_its_size_and_width():
+def test_the_grip_behavior_binds_the_grasp_target_s_object_size_and_width():
     core = ProceduralCore(declared("procedural"), 0)
-    out = core.step(0, {"broadcast": [broadcast(0, node("object", 0.9, size="small", width=0.025))]})
+    target = node("grasp_target", 0.9, object="object", size="small", width=0.025)
+    out = core.step(0, {"broadcast": [broadcast(0, target)]})
     assert out["behavior"] == [
         {
             "id": "grip-0",
             "scheme": "grip",
             "action": "grip",
-            "context": ["object"],
+            "context": ["grasp_target"],
             "result": ["holding"],
             "bindings": {"object": "object", "size": "small", "width": 0.025},
             "activation": 1.0,
         }
     ]
+    assert out["expectation"][0]["id"] == "expectation:grip"
+    assert [p["id"] for p in out["expectation"][0]["points"]] == ["initial", "holding", "stuck", "final"]
+    assert core.step(10, {"broadcast": [broadcast(10, node("object", 0.9))]}) == {}  # the object alone: no grip
 
 
 def test_an_unresolvable_binding_is_left_out():
     core = ProceduralCore(declared("procedural"), 0)
-    out = core.step(0, {"broadcast": [broadcast(0, node("object", 0.9))]})
+    out = core.step(0, {"broadcast": [broadcast(0, node("grasp_target", 0.9, object="object"))]})
     assert out["behavior"][0]["bindings"] == {"object": "object"}
 
 
@@ -220,3 +224,81 @@ def test_activations_stay_in_0_1_whatever_is_broadcast(steps):
             assert math.isfinite(body["activation"]) and 0.0 <= body["activation"] <= 1.0
         assert all(0.0 <= b.activation <= 1.0 for b in core.behaviors)
         assert 0.0 <= core.selector.threshold(tick) <= 1.0
+
+
+# ----- recruitment by result, the expectation codelet, the behavior under way -------------------
+def test_a_desired_result_in_the_broadcast_recruits_its_scheme_weighted_as_declared():
+    """The Framework's adding list: a result node the broadcast marks desirable (a goal) recruits the scheme."""
+    scheme = Scheme("fetch", ["seen"], "fetch", result=["held", "near"], base_activation=0.1)
+    core = core_with(scheme, result_weight=0.5)
+    assert core.scheme_activation(scheme, {"held": node("held", 0.2)}) is None  # no desirability: not a goal
+    goal = {"held": node("held", 0.2, desirability=0.8)}
+    assert core.scheme_activation(scheme, goal) == pytest.approx(0.5 * 0.8 / 2 + 0.1)
+    both = {**goal, "seen": node("seen", 0.6)}
+    assert core.scheme_activation(scheme, both) == pytest.approx(0.6 + 0.5 * 0.8 / 2 + 0.1)
+    weighted = core_with(scheme, context_weight=0.5, result_weight=0.0)
+    assert weighted.scheme_activation(scheme, both) == pytest.approx(0.5 * 0.6 + 0.1)
+    out = core_with(scheme, candidate_threshold=0.0).step(0, {"broadcast": [broadcast(0, *goal.values())]})
+    assert out["behavior"][0]["scheme"] == "fetch"  # recruited by its result alone
+
+
+def expecting_scheme(**kw) -> Scheme:
+    points = [
+        CheckPoint("initial", ["at_home"], absent=["holding"], unseen=["away"]),
+        CheckPoint("holding", ["holding"]),
+        CheckPoint("stuck", ["stuck"], absent=["holding"]),
+        CheckPoint("final", ["at_home"], seen=["away"]),
+    ]
+    expectation = Expectation(points, ends=["final", "stuck"], **kw)
+    return Scheme("grip", ["target"], "grip", result=["holding"], base_activation=0.2, expectation=expectation)
+
+
+def test_selecting_a_behavior_with_an_expectation_creates_its_expectation_codelet():
+    core = core_with(expecting_scheme(refractory=30), candidate_threshold=0.5)
+    out = core.step(0, {"broadcast": [broadcast(0, node("target", 0.9))]})
+    assert [b["id"] for b in out["behavior"]] == ["grip-0"]
+    (codelet,) = out["expectation"]
+    assert schema_errors("expectation_codelet", codelet) is None
+    assert codelet["id"] == "expectation:grip" and codelet["behavior"] == "grip-0"
+    assert codelet["base_activation"] == 1.0 and codelet["refractory"] == 30 and codelet["ends"] == ["final", "stuck"]
+    assert codelet["points"][0] == {
+        "id": "initial",
+        "looks_for": ["at_home"],
+        "absent": ["holding"],
+        "unseen": ["away"],
+    }
+    assert core.under_way == {"grip": "grip-0"}
+    plain = core_with(Scheme("stop", ["stop"], "stop"), candidate_threshold=0.5)
+    assert set(plain.step(0, {"broadcast": [broadcast(0, node("stop", 0.9))]})) == {"behavior"}  # none without one
+
+
+def point(id_: str, behavior: str, activation: float = 0.9):
+    return node(id_, activation, behavior=behavior)
+
+
+@pytest.mark.parametrize("end", ["final", "stuck"])
+def test_the_behavior_is_under_way_until_an_end_point_of_it_is_broadcast(end):
+    """While under way its scheme is not instantiated again; its final or stuck result ends it."""
+    core = core_with(expecting_scheme(), candidate_threshold=0.5, refractory=0)
+    target = broadcast(0, node("target", 0.9))
+    assert [b["id"] for b in core.step(0, {"broadcast": [target]})["behavior"]] == ["grip-0"]
+    assert core.step(10, {"broadcast": [broadcast(10, node("target", 0.9), number=1)]}) == {}  # under way
+    assert core.behaviors == []
+    for tick, content in (
+        (20, point("initial", "grip-0")),
+        (30, point("holding", "grip-0")),
+        (40, point(end, "grip-9")),
+    ):  # another behavior's end ends nothing
+        assert core.step(tick, {"broadcast": [broadcast(tick, content)]}) == {}
+        assert core.under_way == {"grip": "grip-0"}
+    assert core.step(50, {"broadcast": [broadcast(50, point(end, "grip-0"))]}) == {}
+    assert core.under_way == {}  # ended
+    out = core.step(60, {"broadcast": [broadcast(60, node("target", 0.9))]})
+    assert [b["id"] for b in out["behavior"]] == ["grip-1"] and out["expectation"][0]["behavior"] == "grip-1"
+
+
+def test_an_expectation_s_ends_must_be_its_points():
+    with pytest.raises(ValueError, match=r"expectation\.ends\[0\]: expected one of the points"):
+        Scheme("s", ["a"], "x", expectation=Expectation([CheckPoint("p", ["a"])], ends=["q"])).check()
+    with pytest.raises(ValueError, match=r"expectation\.points\[0\]\.looks_for"):
+        Scheme("s", ["a"], "x", expectation=Expectation([CheckPoint("p", [])])).check()

@@ -177,7 +177,11 @@ def test_the_network_is_deterministic():
 def test_with_the_grip_declaration_the_object_leads_to_grip_and_stop_to_stop(selection):
     core = core_with(selection=selection)
     chosen = run(
-        core, range(200), lambda t: {"broadcast": [broadcast(0, node("object", 0.9, size="small"))]} if t == 0 else {}
+        core,
+        range(200),
+        lambda t: (
+            {"broadcast": [broadcast(0, node("grasp_target", 0.9, object="object", size="small"))]} if t == 0 else {}
+        ),
     )
     assert [(b["scheme"], b["action"], b["bindings"]) for _, b in chosen] == [
         ("grip", "grip", {"object": "object", "size": "small"})
@@ -189,7 +193,11 @@ def test_with_the_grip_declaration_the_object_leads_to_grip_and_stop_to_stop(sel
 
 def test_with_the_grip_declaration_the_network_chooses_81_ticks_after_the_behavior_arrives():
     core = core_with()
-    chosen = run(core, range(200), lambda t: {"broadcast": [broadcast(0, node("object", 0.9))]} if t == 0 else {})
+    chosen = run(
+        core,
+        range(200),
+        lambda t: {"broadcast": [broadcast(0, node("grasp_target", 0.9, object="object"))]} if t == 0 else {},
+    )
     assert [(t, b["id"], b["activation"]) for t, b in chosen] == [(81, "grip-0", pytest.approx(0.2))]
 
 
@@ -208,11 +216,11 @@ def test_a_declared_goal_decides_between_behaviors_of_the_same_context():
 
 def test_a_module_not_executable_in_the_current_content_waits():
     core = core_with(behavior_decay=0.0)
-    core.step(0, {"broadcast": [broadcast(0, node("object", 0.9))]})
-    core.step(1, {"broadcast": [broadcast(1, node("x", 0.9))]})  # the current content no longer has the object
+    core.step(0, {"broadcast": [broadcast(0, node("grasp_target", 0.9, object="object"))]})
+    core.step(1, {"broadcast": [broadcast(1, node("x", 0.9))]})  # the current content no longer has the grasp target
     assert run(core, range(2, 300)) == []
     assert [b.scheme.id for b in core.behaviors] == ["grip"]
-    out = core.step(300, {"broadcast": [broadcast(300, node("object", 0.9))]})
+    out = core.step(300, {"broadcast": [broadcast(300, node("grasp_target", 0.9, object="object"))]})
     assert out["behavior"][0]["scheme"] == "grip"  # theta fell meanwhile
 
 

@@ -24,13 +24,20 @@ def grip_mind(selection: str) -> Mind:
 
 
 def latency(selection: str, body) -> tuple[int, int, dict]:
-    """Ticks from the first broadcast to its recruiting step and to the first published behavior."""
+    """Ticks from the broadcast that recruited the first published behavior to its recruiting step and to it.
+
+    (For the grip that is the grasp target's broadcast, which follows the object's.)
+    """
     m = grip_mind(selection)
-    m.run(range(500), lambda t: body() if t % 10 == 0 else None)
-    broadcast = m.log["global_workspace/broadcast"][0].tick
+    m.run(range(600), lambda t: body() if t % 10 == 0 else None)
+    behavior = m.log["procedural/behavior"][0]
+    broadcast = next(
+        b.tick
+        for b in m.log["global_workspace/broadcast"]
+        if any(n["id"] in behavior.body["context"] for n in b.body["coalition"]["nodes"])
+    )
     p = m.cores["procedural"].params
     recruited = next(t for t in range(broadcast + 1, broadcast + p.period + 1) if t % p.period == p.phase)
-    behavior = m.log["procedural/behavior"][0]
     return recruited - broadcast, behavior.tick - broadcast, behavior.body
 
 

@@ -27,6 +27,10 @@ def one(detector: Detector, body) -> float | None:
     return features(body, [detector]).get(detector.name)
 
 
+# On a first frame the arm is where it started (the initial situation), and nothing to compare with yet.
+POSE = {"arm_home": 1.0, "arm_away": 0.0, "arm_still": 0.0}
+
+
 def test_the_grip_detectors_on_a_quiet_frame():
     assert features(frame()) == {
         "object_seen": 0.0,
@@ -34,7 +38,10 @@ def test_the_grip_detectors_on_a_quiet_frame():
         "touching": 0.0,
         "wrist_bump": 0.0,
         "beam_broken": 0.0,
+        "beam_squeezed": 0.0,
+        "fingers_apart": 1.0,
         "stop": 0.0,
+        **POSE,
     }
 
 
@@ -47,7 +54,10 @@ def test_the_grip_detectors_see_the_object_the_touch_the_beam_and_the_stop():
         "touching": 1.0,
         "wrist_bump": 1.0,
         "beam_broken": 1.0,
+        "beam_squeezed": 0.0,
+        "fingers_apart": 1.0,
         "stop": 1.0,
+        **POSE,
     }
 
 
@@ -67,6 +77,30 @@ def test_between_is_half_open_and_a_threshold_may_refer_to_another_source():
     assert one(beam, frame(aperture=0.03, beam=0.0269)) == 1.0
     assert one(beam, frame(aperture=0.03, beam=0.0271)) == 0.0
     assert one(beam, frame(aperture=0.03, beam=-1.0)) == 0.0
+
+
+def test_outside_is_the_complement_of_between():
+    far = Detector("f", "joints.joint1", "outside", [0.4, 0.8])
+    assert [one(far, frame() | {"joints": {"joint1": v}}) for v in (0.3999, 0.4, 0.7999, 0.8)] == [1.0, 0, 0, 1.0]
+    assert one(far, frame() | {"joints": {}}) == 0.0  # nothing to read: nothing outside
+
+
+def test_steady_compares_each_value_with_the_previous_frame():
+    core = SensoryMemoryCore(SensoryMemoryParams(detectors=[Detector("still", "joints.*", "steady", [0.002])]), 0)
+    poses = [(0.6, 1.6), (0.6, 1.6), (0.6015, 1.599), (0.6015, 1.595), (0.6015, 1.595)]
+    got = [core.features(frame() | {"joints": {"joint1": a, "joint2": b}})["still"] for a, b in poses]
+    assert got == [0.0, 1.0, 1.0, 0.0, 1.0]  # the first frame has nothing to compare with
+
+
+def test_initial_and_moved_compare_with_the_first_frame():
+    detectors = [Detector("home", "joints.*", "initial", [0.02]), Detector("away", "joints.*", "moved", [0.2])]
+    core = SensoryMemoryCore(SensoryMemoryParams(detectors=detectors), 0)
+    poses = [(0.6, 1.6), (0.61, 1.59), (0.62, 1.6), (0.81, 1.6), (0.6, 1.3), (0.6, 1.6)]
+    got = [core.features(frame() | {"joints": {"joint1": a, "joint2": b}}) for a, b in poses]
+    assert [(f["home"], f["away"]) for f in got] == [(1, 0), (1, 0), (0, 0), (0, 1), (0, 1), (1, 0)]
+    assert SensoryMemoryCore(SensoryMemoryParams(detectors=detectors), 0).features(frame() | {"joints": {}}) == {
+        "home": 0.0, "away": 0.0,
+    }  # fmt: skip  # nothing to read: the initial situation is taken from the first frame that has it
 
 
 def test_present_value_count_and_magnitude():

@@ -121,3 +121,50 @@ def test_activations_stay_in_0_1_whatever_arrives(script):
             assert schema_errors("situation", body) is None
             for item in body["nodes"] + body["links"]:
                 assert math.isfinite(item["activation"]) and 0.0 <= item["activation"] <= 1.0
+
+
+# ----- structure building from the workspace's buffers ------------------------------------------
+def target_codelet(**kw) -> StructureBuildingCodelet:
+    kw.setdefault("conscious", ["object"])
+    kw.setdefault("unperceived", ["holding"])
+    kw.setdefault("attributes", {"object": "object.id", "size": "object.size", "width": "object.width"})
+    return StructureBuildingCodelet("target", ["object"], "grasp_target", 1.0, **kw)
+
+
+def test_a_codelet_reads_the_conscious_contents_queue_and_binds_attributes_into_its_structure():
+    core = WorkspaceCore(WorkspaceParams(decay=0.0, codelets=[target_codelet()]), 0)
+    seen = percept(0, ("object", 0.8, {"size": "small", "width": 0.025}))
+    assert "grasp_target" not in situation(core.step(0, {"percept": [seen]}))  # not yet attended to
+    out = core.step(10, {"broadcast": [broadcast(9, ("object", 0.8))]})  # now in the conscious contents queue
+    built = situation(out)["grasp_target"]
+    assert built == {
+        "id": "grasp_target",
+        "activation": pytest.approx(0.8),
+        "built_by": "target",
+        "object": "object",
+        "size": "small",
+        "width": 0.025,
+    }
+    assert schema_errors("situation", out["situation"][0]) is None
+
+
+def test_a_retracting_codelet_takes_its_structure_down_when_what_it_stands_on_goes():
+    for retract in (True, False):
+        core = WorkspaceCore(WorkspaceParams(decay=0.001, codelets=[target_codelet(retract=retract)]), 0)
+        core.step(0, {"percept": [percept(0, ("object", 0.8))], "broadcast": [broadcast(0, ("object", 0.8))]})
+        assert "grasp_target" in core.nodes
+        out = core.step(10, {"percept": [percept(10, ("object", 0.8), ("holding", 0.9))]})  # perceived held
+        assert ("grasp_target" in situation(out)) is not retract  # without retract it is left to decay
+        assert all("grasp_target" not in k for k in core.links) or not retract
+    core = WorkspaceCore(WorkspaceParams(decay=0.001, codelets=[target_codelet(retract=True)]), 0)
+    core.step(
+        0, {"percept": [percept(0, ("object", 0.8), ("holding", 0.9))], "broadcast": [broadcast(0, ("object", 1))]}
+    )
+    assert "grasp_target" not in core.nodes
+    core.step(10, {"percept": [percept(10, ("object", 0.8))]})  # the latest percept: nothing held
+    assert "grasp_target" in core.nodes and "holding" in core.nodes  # (the CSM still remembers holding)
+
+
+def test_a_codelet_s_attributes_must_come_from_what_it_requires():
+    with pytest.raises(ValueError, match=r'attributes\.size: expected "node_id\.attribute" of a required node'):
+        StructureBuildingCodelet("t", ["object"], "g", attributes={"size": "other.size"}).check()

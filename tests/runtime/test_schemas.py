@@ -17,6 +17,8 @@ from services.runtime.wiring import RUNTIME_CHANNELS, load
 NODE = {"id": "object", "activation": 0.5}
 LINK = {"source": "hand", "sink": "object", "activation": 0.25}
 COALITION = {"codelet": "expect_touch", "nodes": [NODE], "activation": 0.75}
+CODELET = {"id": "expectation:grip", "behavior": "grip-0", "base_activation": 1.0, "refractory": 50, "threshold": 0.8}
+POINT = {"id": "holding", "looks_for": ["holding"]}
 
 # A minimal valid body of each message type (required fields only), then one with the optional fields too.
 MINIMAL = {
@@ -30,7 +32,7 @@ MINIMAL = {
     "motor_commands": {"commands": []},
     "behavior": {"id": "b1", "scheme": "grip", "action": "grip", "bindings": {}, "activation": 0.0},
     "broadcast": {"coalition": {"codelet": "c", "nodes": [], "activation": 1.0}, "trigger": "threshold"},
-    "coalition": {"codelet": "c", "nodes": [], "activation": 0.0},
+    "expectation_codelet": {**CODELET, "points": [], "ends": []},
     "percept": {"nodes": []},
     "situation": {"nodes": []},
     "features": {"features": {}},
@@ -52,7 +54,10 @@ FULL = {
         "bindings": {"object": "cube", "width": 0.03, "soft": False}, "activation": 1,
     },
     "broadcast": {"coalition": COALITION, "trigger": "threshold", "number": 7},
-    "coalition": COALITION,
+    "expectation_codelet": {
+        **CODELET, "points": [POINT, {"id": "final", "looks_for": ["at_home"], "absent": ["away"], "seen": ["away"],
+                                      "unseen": []}], "ends": ["final"],
+    },
     "percept": {"nodes": [NODE, {**NODE, "extra": "allowed"}], "links": [LINK]},
     "situation": {"nodes": [NODE], "links": [LINK]},
     "features": {"features": {"n": 1.0, "count": 3}},
@@ -77,7 +82,8 @@ BAD = {
     "behavior": ({**MINIMAL["behavior"], "activation": 1.5}, "body/activation"),
     "broadcast": ({"coalition": {"codelet": "c", "nodes": [{"id": "n"}], "activation": 1}, "trigger": "t"},
                   "body/coalition/nodes/0"),
-    "coalition": ({"codelet": "c", "nodes": [], "activation": -0.1}, "body/activation"),
+    "expectation_codelet": ({**CODELET, "points": [{"id": "p", "looks_for": []}], "ends": []},
+                            "body/points/0/looks_for"),
     "percept": ({"nodes": [{"id": 3, "activation": 0.5}]}, "body/nodes/0/id"),
     "situation": ({"nodes": [], "links": [{"source": "a", "sink": "b"}]}, "body/links/0"),
     "features": ({"features": {"n": "one"}}, "body/features/n"),

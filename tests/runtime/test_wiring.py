@@ -39,7 +39,8 @@ def test_the_real_mind_loads():
             assert mind.schema_of(name, channel) == schema
     assert mind.schema_of("sim", "clock") == "clock"
     assert mind["sms"].producers == ["global_workspace", "procedural", "sensory_memory"]
-    assert sorted(mind.consumers_of("global_workspace")) == ["procedural", "sms", "workspace"]
+    assert sorted(mind.consumers_of("global_workspace")) == ["perception", "procedural", "sms", "workspace"]
+    assert mind["global_workspace"].producers == ["procedural", "workspace"]  # expectation codelets: action selection
 
 
 def test_cached_wiring_is_the_loaded_one():

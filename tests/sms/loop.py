@@ -39,7 +39,7 @@ class Trace:
     truths: list[dict[str, Any]] = field(default_factory=list)  # sim ground truth per frame, with "tick"
     dorsal: list[dict[str, Any]] = field(default_factory=list)  # dorsal values per frame, with "tick"
     motor: list[dict[str, Any]] = field(default_factory=list)  # motor bodies, with "tick"
-    expectations: list[dict[str, Any]] = field(default_factory=list)  # coalition bodies, with "tick"
+    expectations: list[dict[str, Any]] = field(default_factory=list)  # the plan's check points found: tick, point
     lines: list[dict[str, Any]] = field(default_factory=list)  # per SMS step: tick and each line's module
 
     def line_ticks(self, line: str, module: str) -> list[int]:
@@ -93,12 +93,12 @@ class Trace:
         }
 
     def found(self) -> list[str]:
-        """The expectation check points reported, in order."""
-        return [n["id"] for e in self.expectations for n in e["nodes"]]
+        """The plan's check points found, in order."""
+        return [e["point"] for e in self.expectations]
 
     def tick_of(self, point: str) -> int | None:
         for e in self.expectations:
-            if any(n["id"] == point for n in e["nodes"]):
+            if e["point"] == point:
                 return e["tick"]
         return None
 
@@ -167,9 +167,9 @@ def _observe(sim: SimCore, memory: SensoryMemoryCore, core: SmsCore, trace: Trac
     def on_sms(tick: int, inputs: Inputs) -> Outputs:
         out = sms_step(tick, inputs)
         trace.motor += [{"tick": tick, **b} for b in out.get("motor", [])]
-        trace.expectations += [{"tick": tick, **b} for b in out.get("expectation", [])]
         running = core.running()
         if running is not None and running.last is not None and running.last_tick == tick:
+            trace.expectations += [{"tick": tick, "point": p} for p in running.last.found]
             lines = running.last.out
             trace.lines.append({"tick": tick, **{k: e.module for k, e in lines.items() if e is not None}})
         if until is not None and until(trace):

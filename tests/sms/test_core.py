@@ -103,9 +103,8 @@ def test_mpt_selection_specifies_and_starts_the_plan():
     assert gripper == [pytest.approx(0.0656)]  # the first MGA peak: a fixed MGA when execution starts (line 955)
     assert sms.running().plan.values["grip_aperture"] == pytest.approx(0.026)  # specified before it: Eq. 10
     assert [c["motor"] for c in body["commands"]] == ["joint1", "joint2", "joint3", "gripper"]
-    assert out["expectation"] == [
-        {"codelet": "expectation:grip", "nodes": [{"id": "initial", "activation": 1.0}], "activation": 0.9}
-    ]
+    assert set(out) == {"motor"}  # awareness of execution is not the SMS's (the expectation codelet is attention's)
+    assert sms.running().last.found == ("initial",)  # the plan's own check point
     assert sms.running().specified.source == "dorsal"
 
 
@@ -186,9 +185,9 @@ def test_the_whole_mind_grips_through_the_conscious_path():
     declaration = read(SCENARIOS / "grip.toml")
     mind = InProcessMind.build(wiring(), declaration, seed=0)
     log = mind.run(2500)
-    found = [n["id"] for m in log if m.key.endswith("/sms/expectation") for n in m.body["nodes"]]
-    assert found[:2] == ["initial", "holding"], found
     truth = [m for m in log if m.key.endswith("/sim/truth")][-1].body
     assert truth["object_lifted"]
-    broadcast = [m.body["coalition"]["codelet"] for m in log if m.key.endswith("/global_workspace/broadcast")]
-    assert "expectation:grip" in broadcast  # the agent became aware of its own execution
+    # the agent became aware of its own execution: the expectation codelet's findings won the competition
+    broadcasts = [m.body["coalition"] for m in log if m.key.endswith("/global_workspace/broadcast")]
+    found = [n["id"] for c in broadcasts if c["codelet"] == "expectation:grip" for n in c["nodes"]]
+    assert found == ["initial", "holding", "final"], found

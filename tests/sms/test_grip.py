@@ -1,8 +1,8 @@
 """Closed loop: the SMS's grip plan in the MuJoCo worlds of chapter 4 (Fig. 12-15).
 
 Each run steps sim.core.SimCore, sensory memory's core and the SMS together in one process
-(tests/sms/loop.py), with the delays of the lockstep mind; a run stops once the expectation
-codelet has found the final situation (or at its tick limit).
+(tests/sms/loop.py), with the delays of the lockstep mind; a run stops once the plan's check
+points have found the final situation (or at its tick limit).
 """
 
 from __future__ import annotations
@@ -64,12 +64,8 @@ def test_default_world_descends_bounces_skims_finds_grabs_and_hoists_home(worlds
     assert order == sorted(order)
     assert tip_z_at(t, first(t, "bounce")) < 0.005  # it bounced on the floor
     assert first(t, "stop") == t.line_ticks("hand", "grab")[0]  # the arm stops as the hand closes
-    # every message fits its schema; the holding expectation went out as a coalition
+    # every message fits its schema
     assert all(schema_errors("motor_commands", {k: v for k, v in m.items() if k != "tick"}) is None for m in t.motor)
-    holding = next(e for e in t.expectations if e["nodes"][0]["id"] == "holding")
-    body = {k: v for k, v in holding.items() if k != "tick"}
-    assert schema_errors("coalition", body) is None
-    assert body["codelet"] == "expectation:grip" and body["nodes"] == [{"id": "holding", "activation": 1.0}]
     assert registry()["motor_commands"]  # (the schema exists)
 
 

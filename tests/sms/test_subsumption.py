@@ -295,7 +295,6 @@ def test_expectation_points_are_found_once():
             name = "l"
             modules = ["m"]
             [expectation]
-            codelet = "expectation:toy"
             vars = { peak = 0.0 }
             track = { peak = "max(peak, x)" }
             [expectation.points]

@@ -54,7 +54,11 @@ def step_keep_distance(geom: ArmGeometry, q: Angles, d3: float) -> Angles:
 
 
 def step_keep_height(geom: ArmGeometry, q: Angles, d3: float, ratio: float = 1.0) -> Angles:
-    """Extend/back keeping Height (Eq. 7), or scaling it by ``ratio`` (Eq. 8-9)."""
+    """Extend/back keeping Height (Eq. 7), or scaling it by ``ratio`` (Eq. 8-9).
+
+    With ``ratio`` = A = 0.95 and d3 = +0.04 this is "forward and slightly down": joint3 (and
+    the fingertips) drop by (1 - A) x Height, which is down because joint1 is lower than joint3.
+    """
     _, height = distance_height(geom, q[0], q[2])
     a3 = q[2] + d3
     c = math.acos((ratio * height + geom.arm2L * math.cos(a3)) / geom.arm1L)

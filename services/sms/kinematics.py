@@ -5,6 +5,11 @@ Distance (Eq. 2) and Height (Eq. 6) are the horizontal and vertical distances fr
 joint1 to joint3. Up-down moves keep Distance (Eq. 3), back-forth moves keep Height
 (Eq. 7), each by a step of a3 (Eq. 4, 5); "forward and slightly down" scales Height
 by A (Eq. 8, 9); homing moves a1 and a2 by bounded steps and lets a3 follow Eq. 1.
+
+Height is signed (z of joint3 minus z of joint1), so Height' = A x Height with A < 1 takes
+joint3, and the vertical hand with it, down only where joint3 is above joint1; the world's
+arm has its joint1 below joint3 wherever the hand works (sim/worlds/arm.xml), as "forward
+and slightly downward to skim the surface" (line 916) needs.
 """
 
 from __future__ import annotations

@@ -108,14 +108,22 @@ def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
     scene.draw_scenery(ax, fixed, thing, object_label=box)
     _plot_paths(ax, _trials(trace, truths.trial)[: len(shown)], "")
     at: dict[str, list[tuple[float, float]]] = {letter: [] for letter, _ in scene.POINTS}
+    shoved: dict[int, float] = {}  # run (1-based) -> how far the box had been pushed when the grip closed
+    clean: list[tuple[float, float]] = []  # point e of the runs that met the box where it was put
     for k in shown:
-        for letter, tick in scene.points(trace, *ranges[k]).items():
+        found = scene.points(trace, *ranges[k])
+        for letter, tick in found.items():
             at[letter].append(scene.tip_at(trace, tick))
+        moved = scene.pushed(truths, trace.ticks, ranges[k][0], found["e"]) if "e" in found else None
+        if moved is not None:
+            shoved[k + 1] = moved
+        elif "e" in found:
+            clean.append(scene.tip_at(trace, found["e"]))
     for letter, _ in scene.POINTS:
         if at[letter]:
             ax.plot([p[0] for p in at[letter]], [p[1] for p in at[letter]], ".", color="k", ms=2.5, zorder=4)
-            mean = (float(np.mean([p[0] for p in at[letter]])), float(np.mean([p[1] for p in at[letter]])))
-            scene.mark(ax, mean, letter, _OFFSETS[letter])
+            middle = (float(np.median([p[0] for p in at[letter]])), float(np.median([p[1] for p in at[letter]])))
+            scene.mark(ax, middle, letter, _OFFSETS[letter])  # the letter at the trials' median
     starts = [next(b for b, k in zip(truths.base_x, truths.trial, strict=True) if k == trial) for trial in shown]
     bases = [b for b in truths.base_x if b is not None]
     travel = round(max(bases) - min(bases), 5) if bases else None
@@ -132,6 +140,11 @@ def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
     note = (f"object put back {'exactly in place' if not jitter else f'within {jitter * 1000:.0f} mm'}; "
             f"the base rolled {mm(travel)} mm over the run\n"
             f"grips (e) spread: sd x {mm(sd_x)} mm, z {mm(sd_z)} mm")
+    if shoved:
+        runs = ", ".join(f"{k} ({v * 1000:+.0f} mm)" for k, v in shoved.items())
+        note += (f"\nthe hand pushed the box before gripping it in run {runs};\n"
+                 f"the other grips: sd x {mm(scene.spread([p[0] for p in clean]))} mm, "
+                 f"z {mm(scene.spread([p[1] for p in clean]))} mm")
     ax.text(1.03, 0.0, note, transform=ax.transAxes, va="bottom", fontsize=8)
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 0.6), fontsize=8, frameon=False)
     return {
@@ -139,10 +152,12 @@ def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
         "trials_plotted": len(shown),
         "placement_jitter_m": jitter,
         "grip_spread_m": {"x": sd_x, "z": sd_z},  # sd of point e over the trials drawn
+        "pushed_before_grip_m": {str(k): v for k, v in shoved.items()},  # run -> how far the box was shoved
+        "grip_spread_unpushed_m": {"x": scene.spread([p[0] for p in clean]), "z": scene.spread([p[1] for p in clean])},
         "start_spread_m": {"x": scene.spread([p[0] for p in at["a"]]), "z": scene.spread([p[1] for p in at["a"]])},
         "base_x_at_trial_start_m": [None if b is None else round(b, 5) for b in starts],
         "base_travel_m": travel,  # how far the base rolled over the whole run
-        "points_m": {letter: [round(float(np.mean([p[i] for p in at[letter]])), 4) for i in (0, 1)]
+        "points_m": {letter: [round(float(np.median([p[i] for p in at[letter]])), 4) for i in (0, 1)]
                      for letter, _ in scene.POINTS if at[letter]},
         "dissertation": "10 consecutive runs: descend, bounce, skim, lift and extend, grip, hoist home; the agent's "
                         "position changes slightly between runs (reactive forces), so the trajectories differ",
@@ -354,8 +369,9 @@ def _fig12_row(f12: dict[str, Any]) -> str:
     spread, travel = f12.get("grip_spread_m", {}), f12.get("base_travel_m")
     if spread.get("x") is None or travel is None:
         return f"{f12['grips_completed']} completed"
+    shoved = f"; box pushed in {len(f12['pushed_before_grip_m'])}" if f12.get("pushed_before_grip_m") else ""
     return (f"{f12['grips_completed']} completed; grip sd x {spread['x'] * 1000:.1f} mm, "
-            f"z {spread['z'] * 1000:.1f} mm; base rolled {travel * 1000:.1f} mm")
+            f"z {spread['z'] * 1000:.1f} mm; base rolled {travel * 1000:.1f} mm{shoved}")
 
 
 def _m(value: float | None) -> str:

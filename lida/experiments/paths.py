@@ -24,7 +24,7 @@ POINTS: tuple[tuple[str, str], ...] = (
     ("a", "descends from here (and is carried back here)"),  # the trial's first descend command
     ("b", "touches the ground: a small bounce"),  # the first bounce after a
     ("c", "the skim ends: the object is in front"),  # the first approach (diagonal, extend, over) after b
-    ("d", "lifted above it, extends"),  # the first extend after c
+    ("d", "lifted above it, extends"),  # the first extend after the first lift (over) after c
     ("e", "the grippers reach the object"),  # the first frame the object is held after d
 )
 APPROACH = ("diagonal", "extend", "over")
@@ -43,22 +43,25 @@ class Box:
 
 @dataclass
 class Truths:
-    """Per ground-truth frame (in tick order, as ``GripTrace.ticks``): the trial and the base's x."""
+    """Per ground-truth frame (in tick order, as ``GripTrace.ticks``): the trial, the base's and the object's x."""
 
     trial: list[int]
     base_x: list[float | None]
+    object_x: list[float | None]
 
 
 def truths(recording: Path) -> Truths:
     """The trial counter and the robot base's position of every ground-truth frame."""
     from recorder.reader import in_tick_order
 
-    out = Truths([], [])
+    out = Truths([], [], [])
     for m in in_tick_order(recording):
         if m.key.endswith("/sim/truth"):
             out.trial.append(int(m.body.get("trial", 0)))
             base = m.body.get("base")  # recordings from before the base could move have none
             out.base_x.append(float(base[0]) if base else None)
+            thing = m.body.get("object")
+            out.object_x.append(float(thing[0]) if thing else None)
     return out
 
 
@@ -115,11 +118,21 @@ def points(trace: GripTrace, first: int, last: int) -> dict[str, int]:
     a = first_module(trace, ("descend",), first, last)
     b = first_module(trace, ("bounce",), a, last)
     c = first_module(trace, APPROACH, b, last)
-    d = first_module(trace, ("extend",), c, last)
+    d = first_module(trace, ("extend",), first_module(trace, ("over",), c, last), last)
     e = None
     if d is not None:
         e = next((t for t, h in zip(trace.ticks, trace.held, strict=True) if d <= t <= last and h), None)
     return {k: v for k, v in zip("abcde", (a, b, c, d, e), strict=True) if v is not None}
+
+
+def pushed(truths: Truths, ticks: list[int], first: int, grip: int, tolerance: float = 0.002) -> float | None:
+    """How far (m) the object had moved along x from where the trial found it when the grip closed on it;
+    None if it moved less than `tolerance` (the hand met it without shoving it)."""
+    start, end = bisect_right(ticks, first) - 1, bisect_right(ticks, grip) - 1
+    x0, x1 = truths.object_x[max(start, 0)], truths.object_x[max(end, 0)]
+    if x0 is None or x1 is None or abs(x1 - x0) < tolerance:
+        return None
+    return round(x1 - x0, 4)
 
 
 def spread(values: list[float]) -> float | None:

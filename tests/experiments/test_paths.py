@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from lida.experiments.measures import GripTrace
-from lida.experiments.paths import points, scenery, spread, tip_at, trial_ranges
+from lida.experiments.paths import Truths, points, pushed, scenery, spread, tip_at, trial_ranges
 
 
 def test_the_scenery_is_what_the_world_builds() -> None:
@@ -37,3 +37,11 @@ def test_points_a_to_e_come_from_the_trials_events() -> None:
     assert points(_trace(modules[:7], held_from=10**6, ticks=range(0, 400, 10)), 0, 390) == {"a": 30, "b": 90, "c": 140}
     assert trial_ranges([0, 0, 1, 1, 1], [0, 10, 20, 30, 40]) == {0: (0, 10), 1: (20, 40)}
     assert spread([0.25]) is None and spread([0.25, 0.26]) == pytest.approx(0.00707, abs=1e-5)
+
+
+def test_a_box_shoved_before_the_grip_is_told_apart_from_one_met_in_place() -> None:
+    ticks = [0, 10, 20, 30, 40]
+    truths = Truths([0] * 5, [0.0] * 5, [0.26, 0.26, 0.2605, 0.27, 0.27])
+    assert pushed(truths, ticks, 0, 20) is None  # 0.5 mm: met in place
+    assert pushed(truths, ticks, 0, 30) == pytest.approx(0.01)
+    assert pushed(Truths([0] * 5, [0.0] * 5, [None] * 5), ticks, 0, 30) is None  # no object

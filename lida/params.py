@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import re
+import types
 import typing
 from typing import Any
 
@@ -51,6 +52,13 @@ def _item_class(kind: Any) -> type | None:
     return None
 
 
+def _optional_class(kind: Any) -> type | None:
+    """The dataclass of an optional table (``X | None``), if it is one."""
+    args = typing.get_args(kind) if typing.get_origin(kind) in (typing.Union, types.UnionType) else ()
+    tables = [a for a in args if dataclasses.is_dataclass(a)]
+    return tables[0] if len(tables) == 1 and type(None) in args else None
+
+
 def _default(f: dataclasses.Field) -> Any:
     if f.default is not dataclasses.MISSING:
         return f.default
@@ -73,9 +81,13 @@ def rows(cls: type, prefix: str = "") -> list[tuple[str, str, str]]:
         key = f"{prefix}{f.name}"
         kind = hints.get(f.name)
         item = _item_class(kind)
+        optional = _optional_class(kind)
         if dataclasses.is_dataclass(kind):
             out.append((key, "(table)", docs.get(f.name, "")))
             out += rows(kind, f"{key}.")
+        elif optional is not None:  # an optional table: none unless declared
+            out.append((key, _short(_default(f)), docs.get(f.name, "")))
+            out += rows(optional, f"{key}.")
         elif item is not None:
             out.append((key, _short(_default(f)), docs.get(f.name, "")))
             out += rows(item, f"{key}[].")

@@ -3,7 +3,7 @@
 LIDA's timing model (Madl, Baars & Franklin 2011): a stimulus is recognised 80-100 ms after
 onset, the conscious broadcast follows 200-280 ms after onset, action selection takes
 60-110 ms from the broadcast, one cycle takes 260-390 ms. The dorsal path to the SMS takes a
-few ticks. The timing is calibrated to those ranges, not emergent: no module waits, but four
+few ticks. The timing is calibrated to those ranges, not emergent: no module waits, but these
 declared parameters of scenarios/grip.toml are set to put each event there (PAM's binding
 weight 0.1 with node decay 0.002, the workspace's integration_rate 0.005, procedural memory's
 candidate_threshold 1.0 with threshold_decay 0.0035). With the LIDA Framework's defaults in

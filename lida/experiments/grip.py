@@ -125,7 +125,7 @@ def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
             middle = (float(np.median([p[0] for p in at[letter]])), float(np.median([p[1] for p in at[letter]])))
             scene.mark(ax, middle, letter, _OFFSETS[letter])  # the letter at the trials' median
     starts = [next(b for b, k in zip(truths.base_x, truths.trial, strict=True) if k == trial) for trial in shown]
-    bases = [b for b in truths.base_x if b is not None]
+    bases = [b for b, k in zip(truths.base_x, truths.trial, strict=True) if b is not None and k in shown]
     travel = round(max(bases) - min(bases), 5) if bases else None
     grip_x, grip_z = [p[0] for p in at["e"]], [p[1] for p in at["e"]]
     sd_x, sd_z = scene.spread(grip_x), scene.spread(grip_z)
@@ -138,7 +138,7 @@ def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
         return "-" if v is None else f"{v * 1000:.2f}"
 
     note = (f"object put back {'exactly in place' if not jitter else f'within {jitter * 1000:.0f} mm'}; "
-            f"the base rolled {mm(travel)} mm over the run\n"
+            f"the base rolled over {mm(travel)} mm in these runs\n"
             f"grips (e) spread: sd x {mm(sd_x)} mm, z {mm(sd_z)} mm")
     if shoved:
         runs = ", ".join(f"{k} ({v * 1000:+.0f} mm)" for k, v in shoved.items())
@@ -156,7 +156,7 @@ def _fig12(ax: Any, trace: GripTrace, run: Run, grips: int) -> dict[str, Any]:
         "grip_spread_unpushed_m": {"x": scene.spread([p[0] for p in clean]), "z": scene.spread([p[1] for p in clean])},
         "start_spread_m": {"x": scene.spread([p[0] for p in at["a"]]), "z": scene.spread([p[1] for p in at["a"]])},
         "base_x_at_trial_start_m": [None if b is None else round(b, 5) for b in starts],
-        "base_travel_m": travel,  # how far the base rolled over the whole run
+        "base_travel_m": travel,  # the range of the base's positions over the trials drawn
         "points_m": {letter: [round(float(np.median([p[i] for p in at[letter]])), 4) for i in (0, 1)]
                      for letter, _ in scene.POINTS if at[letter]},
         "dissertation": "10 consecutive runs: descend, bounce, skim, lift and extend, grip, hoist home; the agent's "

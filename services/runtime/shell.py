@@ -411,7 +411,9 @@ class Shell:
         while not self.stopping and not self._past_end(tick):
             now = self._clock.now(time.monotonic())
             if tick > now:
-                wait = self._clock.wall_of(tick) - time.monotonic() if tick <= now + self._clock.every else 0.05
+                heard = self._clock.tick >= 0 and tick <= self._clock.tick + self._clock.every
+                # Sleep until the pace reaches the tick, or (past the clock's horizon) until the next clock.
+                wait = self._clock.wall_of(tick) - time.monotonic() if heard else 0.05
                 self._pump(min(max(wait, 0.0), 0.05))
                 continue
             due = max(tick, self._latest_due(min(now, self.settings.ticks) if self.settings.ticks else now))

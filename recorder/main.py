@@ -27,7 +27,7 @@ from services.runtime import declarations
 from services.runtime.paths import ROOT
 from services.runtime.settings import Settings, SettingsError, from_env
 from services.runtime.wiring import wiring
-from services.runtime.zenoh_session import open_session
+from services.runtime.zenoh_session import SessionError, open_session
 
 from .writer import RecordingWriter
 
@@ -178,7 +178,11 @@ def main() -> int:
     stop = Stop()
     stop.install()
     pin_cpus(settings.cpus)
-    writer = record(settings, stop)
+    try:
+        writer = record(settings, stop)
+    except SessionError as exc:
+        log.error("%s", exc)
+        return 2
     undecodable = sum(s.undecodable for s in writer.stats.values())
     log.info(
         "recorded %d messages on %d channels to %s: %d missing, %d dropped, %d undecodable (%s)",

@@ -17,6 +17,7 @@ from .schemas import SchemaError
 from .settings import Settings, SettingsError, from_env
 from .shell import Shell
 from .wiring import WiringError, wiring
+from .zenoh_session import SessionError
 
 StartupErrors = (SettingsError, DeclarationError, WiringError, SchemaError)
 
@@ -58,4 +59,9 @@ def run(name: str, core_cls: type[Core]) -> None:
     except StartupErrors as exc:
         print(f"{name}: cannot start: {exc}", file=sys.stderr)
         sys.exit(2)
-    sys.exit(Shell(name, core, settings).run())
+    try:
+        code = Shell(name, core, settings).run()
+    except SessionError as exc:
+        print(f"{name}: cannot start: {exc}", file=sys.stderr)
+        code = 2
+    sys.exit(code)

@@ -58,6 +58,20 @@ def config(settings: Settings, process: str, names: list[str]) -> zenoh.Config:
     return conf
 
 
+class SessionError(RuntimeError):
+    """The session could not be opened; the message says why and what to set."""
+
+
 def open_session(settings: Settings, process: str, names: list[str]) -> zenoh.Session:
-    """Open this process's session."""
-    return zenoh.open(config(settings, process, names))
+    """Open this process's session; a taken port is a SessionError that says what to do."""
+    try:
+        return zenoh.open(config(settings, process, names))
+    except zenoh.ZError as exc:
+        if "Address already in use" not in str(exc):
+            raise
+        where = settings.zenoh_config or f"port {mesh_ports(settings, names).get(process)} of the loopback mesh"
+        raise SessionError(
+            f"{process}: cannot listen on {where}: the address is in use (another mind on this machine?); "
+            f"give this mind its own ports with LIDA_ZENOH_PORT (the mesh takes {len(names)} from it) "
+            "or its own ZENOH_CONFIG"
+        ) from None

@@ -110,7 +110,7 @@ class MindRun:
     rate: float
     seed: int
     seconds: float = 0.0  # wall time from the first sensor frame to the last
-    frames: int = 0  # sensor frames seen in that time
+    ticks_seen: int = 0  # simulated ticks between the first and the last sensor frame
     cpu_s: float = 0.0  # CPU of every process of the mind in that time
     lag: dict[str, int] = field(default_factory=dict)  # largest tick_lag in each module's health
     lifted_at: int | None = None  # first tick the simulator's truth says the object is lifted
@@ -118,7 +118,7 @@ class MindRun:
 
     @property
     def simulated_s(self) -> float:
-        return (self.frames - 1) * 10 / 1000.0 if self.frames > 1 else 0.0
+        return self.ticks_seen / 1000.0
 
 
 def _cpu(pid: int) -> float:
@@ -139,9 +139,13 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindR
         LIDA_STORE=str(folder / "store"), PYTHONPATH=str(ROOT), LIDA_LOG_LEVEL="WARNING",
     )
     run = MindRun(pacing, ticks, rate, seed, folder=str(folder))
-    frames: list[float] = []
+    frames: list[tuple[float, int]] = []  # (arrival, tick) of each sensor frame
     session = open_session(from_env(env), "bench", wiring().processes)
-    sub = session.declare_subscriber("lida/bench/sim/sensors", lambda _s: frames.append(time.perf_counter()))
+
+    def on_frame(sample) -> None:  # noqa: ANN001 - zenoh.Sample
+        frames.append((time.perf_counter(), decode(sample.payload.to_bytes()).tick))
+
+    sub = session.declare_subscriber("lida/bench/sim/sensors", on_frame)
     procs = {}
     for line in (ROOT / "Procfile").read_text().splitlines():
         name, _, command = line.partition(":")
@@ -164,12 +168,12 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindR
         session.close()
     if len(frames) < 2:
         raise RuntimeError(f"the mind did not run; logs in {folder}")
-    run.seconds, run.frames = frames[-1] - frames[0], len(frames)
+    run.seconds, run.ticks_seen = frames[-1][0] - frames[0][0], frames[-1][1] - frames[0][1]
     run.lag, run.lifted_at = _from_recording(folder / "bench.mcap")
     return run
 
 
-def _measure(procs: dict[str, subprocess.Popen], frames: list[float], timeout: float) -> float:
+def _measure(procs: dict[str, subprocess.Popen], frames: list[tuple[float, int]], timeout: float) -> float:
     """CPU of every process from the first frame to the simulator's exit."""
     sim = procs["sim"]
     deadline = time.monotonic() + timeout

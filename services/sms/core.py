@@ -36,7 +36,8 @@ from typing import Any
 
 from services.runtime import Core, Inputs, ModuleParams, Outputs
 
-from .kinematics import MOVES, Arm, Pose, move
+from .estimation import EstimationParams, Estimator, eta, load_motion
+from .kinematics import MOVES, STEP, Arm, Pose, move
 from .memory import SensoryMotorMemory
 from .specification import SpecificationParams, Specified, UpdateParams, specify, update
 from .subsumption import MotorPlan, Network, NetworkError, StepResult, Vocabulary, parse_network
@@ -70,6 +71,12 @@ class SmsParams(ModuleParams):
     specification: SpecificationParams = SpecificationParams()  # how the aperture is bound before execution
     update: UpdateParams = UpdateParams()  # re-binding the aperture during execution (off by default)
     restart: bool = False  # a behavior for a template whose plan finished (result gone) starts it again
+    step: float = STEP  # rad, the joint3 step of one named move (Eq. 4-5)
+    drive: str = "position"  # how the world's arm takes joint commands: "position" (targets, rad) or "velocity" (rad/s)
+    velocity_gains: tuple[float, float, float] = (5.0, 4.0, 2.0)  # N m s/rad, velocity servos (as the world)
+    believed_load: float = 0.0  # kg, the mass the internal model believes the hand carries (ch. 5: 0.2)
+    hold_gain: float = 0.5  # velocity drive: the share of the distance back to the held pose commanded per step
+    estimation: EstimationParams = EstimationParams()  # the estimation process (ch. 5); "none" by default
 
     def check(self) -> None:
         """Reject declarations that cannot move the arm."""
@@ -80,7 +87,17 @@ class SmsParams(ModuleParams):
             raise ValueError(f"memory: expected a plain file name such as 'sms.sqlite', got {self.memory!r}")
         if abs(sum(self.home) - math.pi) > 1e-6:
             raise ValueError(f"home: expected joint angles with joint1 + joint2 + joint3 = pi, got {self.home!r}")
-        for name in ("specification", "update"):
+        if self.drive not in ("position", "velocity"):
+            raise ValueError(f"drive: expected 'position' or 'velocity', got {self.drive!r}")
+        if not 0 < self.step <= 0.2:
+            raise ValueError(f"step: expected a joint step in (0, 0.2] rad, got {self.step!r}")
+        if len(self.velocity_gains) != 3 or not all(g > 0 for g in self.velocity_gains):
+            raise ValueError(f"velocity_gains: expected three positive gains, got {self.velocity_gains!r}")
+        if not (math.isfinite(self.believed_load) and self.believed_load >= 0):
+            raise ValueError(f"believed_load: expected a mass >= 0 kg, got {self.believed_load!r}")
+        if not 0 < self.hold_gain <= 1:
+            raise ValueError(f"hold_gain: expected a number in (0, 1], got {self.hold_gain!r}")
+        for name in ("specification", "update", "estimation"):
             try:
                 getattr(self, name).check()
             except ValueError as exc:
@@ -101,6 +118,12 @@ class RunningPlan:
     gripper: float | None = None  # the last gripper target sent
     last: StepResult | None = None  # the last online-control step
     last_tick: int | None = None
+    estimator: Estimator | None = None  # the estimation process's state for this plan (started on its first step)
+    eta: float = 1.0  # the learning rate read from the memory of errors when the plan started
+    moves: int = 0  # steps in which the arm line moved the arm
+    loaded: bool = False  # the internal model takes the believed load as carried (the plan's `carried` memory)
+    held_pose: Pose | None = None  # velocity drive: the pose a stopped plan holds
+    report: dict[str, Any] | None = None  # the estimate of this step, published on `estimate`
 
 
 class SmsCore(Core):
@@ -132,25 +155,39 @@ class SmsCore(Core):
         self.pose: Pose | None = None
         self.dorsal: dict[str, Any] = {}
         self.width_tick: int | None = None
+        self.frame_tick = 0  # the tick of the newest dorsal frame
         self.tick = 0
 
     # ----- the step ----------------------------------------------------------------------
     def step(self, tick: int, inputs: Inputs) -> Outputs:
         self.tick = tick
+        fresh = False
         for message in inputs.get("dorsal", []):
             self.dorsal = dict(message.body["values"])
+            self.frame_tick = int(message.body.get("frame_tick", message.tick))
+            fresh = True
             if "object_width" in self.dorsal:
-                self.width_tick = int(message.body.get("frame_tick", message.tick))
+                self.width_tick = self.frame_tick
+        if fresh:  # estimate the newest frame before anything acts on it
+            for r in self.plans.values():
+                self._estimate(r, self._sensed())
         for message in inputs.get("behavior", []):
             self._select(message.body)
-        return self._online_control()
+        outputs = self._online_control()
+        reports = [r.report for r in self.plans.values() if r.report is not None]
+        for r in self.plans.values():
+            r.report = None
+        if reports:
+            outputs["estimate"] = reports
+        return outputs
 
     def _select(self, behavior: dict[str, Any]) -> None:
         """MPT selection: the behavior's action names the template; stop actions stop the plan."""
         action = behavior.get("action")
         if action in self.params.stop_actions:
             for running in self.plans.values():
-                running.stopped = True
+                if not running.stopped:
+                    self._stop(running)
             return
         template = self.params.templates.get(action)  # type: ignore[arg-type]
         if template is None or template not in self.networks:
@@ -171,48 +208,178 @@ class SmsCore(Core):
         plan.bind(specified.values)
         bound = {k: v for k, v in (behavior.get("bindings") or {}).items() if k in network.values}
         plan.bind({k: float(v) for k, v in bound.items() if isinstance(v, (int, float))})
-        self.plans = {template: RunningPlan(template, dict(behavior), plan, specified, self.tick)}
+        running = RunningPlan(template, dict(behavior), plan, specified, self.tick)
+        estimation = self.params.estimation
+        if estimation.kind == "memory":  # read once when the movement starts: eta is constant within it (line 1199)
+            remembered = self.memory.errors(template)
+            running.eta = eta(remembered.n, remembered.s, estimation.theta)
+        self.plans = {template: running}
         self.pose = None  # re-read the sensed joints when the plan starts
+
+    def _stop(self, running: RunningPlan) -> None:
+        """Stop a plan; what it estimated against what the experimenter shows goes to the memory of errors.
+
+        The memory is updated at the end of every trial "based on the error between the estimated
+        hand location and the actual hand location" (line 1200): the actual one is the hand's height
+        that the experimenter shows once it has said stop (``feedback_hand_z``), the estimated one
+        the fingertips' height from the estimated joints of the same frame.
+        """
+        running.stopped = True
+        running.held_pose = self.pose
+        if running.estimator is None:
+            return
+        hand = self._hand(running.estimator.state)
+        seen = self.dorsal.get("feedback_hand_z")
+        stop: dict[str, Any] = {"moves": running.moves, "hand": list(hand), "seen": None, "error": None}
+        if isinstance(seen, (int, float)) and math.isfinite(seen):
+            error = hand[1] - float(seen)
+            after = self.memory.remember_error(running.template, error)
+            stop.update(seen=float(seen), error=error, memory={"n": after.n, "s": after.s, "type": after.type})
+        if running.report is None:
+            running.report = self._report(running, self._sensed())
+        running.report["stop"] = stop
 
     @staticmethod
     def _done(running: RunningPlan) -> bool:
         """Finished, and its result gone (nothing held any more: a new trial)."""
         return running.finished and running.plan.memory.get("held", 0.0) == 0.0
 
+    # ----- estimation (ch. 5) ----------------------------------------------------------------
+    def _sensed(self) -> Pose | None:
+        """The sensed joints 1-3 of the latest dorsal frame, if it has them."""
+        try:
+            return (float(self.dorsal["joint1"]), float(self.dorsal["joint2"]), float(self.dorsal["joint3"]))
+        except (KeyError, TypeError, ValueError):
+            return None
+
+    def _estimating(self, running: RunningPlan) -> bool:
+        """A running plan estimates; a stopped one only while velocity drive holds it."""
+        return not running.stopped or (self.params.drive == "velocity" and running.held_pose is not None)
+
+    def _estimate(self, running: RunningPlan, sensed: Pose | None) -> None:
+        """One estimation step of a plan: start it on the sensed joints, or predict and correct."""
+        if not self._estimating(running):
+            return
+        if running.estimator is None:
+            if sensed is None:
+                return
+            running.estimator = Estimator(self.params.estimation, sensed, running.eta)
+        else:
+            load = self._load_motion(running.estimator.state) if running.loaded else None
+            running.estimator.step(sensed, load)
+        running.last_tick = self.tick
+        self.pose = running.estimator.state
+        running.report = self._report(running, sensed)
+
+    def _load_motion(self, pose: Pose) -> Any:
+        """What the believed load adds to a step's motion in velocity drive (none with position servos)."""
+        p = self.params
+        if p.drive != "velocity" or p.believed_load == 0.0:
+            return None
+        return load_motion(self.arm, pose, p.believed_load, p.velocity_gains, self._dt())
+
+    def _dt(self) -> float:
+        """Seconds per SMS step (1 tick = 1 ms)."""
+        return self.params.period * 0.001
+
+    def _hand(self, pose: Pose) -> tuple[float, float]:
+        """The fingertips' position (x, z; m) for joints `pose`, by Eq. 2 and 6."""
+        p = self.params
+        a1, _, a3 = pose
+        return (p.base[0] + self.arm.distance(a1, a3), p.base[1] + self.arm.height(a1, a3) - p.hand)
+
+    def _report(self, running: RunningPlan, sensed: Pose | None) -> dict[str, Any]:
+        """The estimate message of this step: sensed, predicted and estimated joints, the hand, eta."""
+        est = running.estimator
+        assert est is not None
+        return {
+            "frame_tick": self.frame_tick,
+            "plan": running.template,
+            "estimation": self.params.estimation.kind,
+            "eta": running.eta,
+            "sensed": None if sensed is None else list(sensed),
+            "predicted": list(est.predicted),
+            "estimate": list(est.state),
+            "gain": list(est.gain),
+            "hand": list(self._hand(est.state)),
+            "moves": running.moves,
+            "stopped": running.stopped,
+        }
+
+    # ----- online control --------------------------------------------------------------------
     def _online_control(self) -> Outputs:
         """One online-control step of every running plan on the latest dorsal data."""
         running = [r for r in self.plans.values() if not r.stopped]
-        if not running or not self.dorsal:
+        if not running:
+            return self._hold()
+        if not self.dorsal:
             return {}
-        if self.pose is None:
-            self.pose = (float(self.dorsal["joint1"]), float(self.dorsal["joint2"]), float(self.dorsal["joint3"]))
         outputs: Outputs = {}
         commands: list[dict[str, Any]] = []
         taken: dict[str, str] = {}  # line -> the module whose command got out on it
         for r in running:
+            if r.estimator is None:
+                self._estimate(r, self._sensed())
+            elif r.last_tick != self.tick:  # no new frame this step: the internal model alone
+                self._estimate(r, None)
+            if r.estimator is None:
+                continue
             if r.gripper is None:
                 r.gripper = float(self.dorsal.get("aperture", 0.0))
             if r.plan.steps > 0:  # the update process acts during execution, after the specification
                 p = self.params
                 r.plan.bind(update(p.update, p.specification, self.dorsal, self.width_tick, self.tick, r.plan.steps))
             result = r.plan.step(self._inputs())
-            r.last, r.last_tick = result, self.tick
+            r.last = result
             for line, emission in result.out.items():
                 if emission is None or line in taken:
                     continue
                 taken[line] = emission.module
                 if line == "arm":
-                    self.pose = move(self.arm, self.pose, emission.verb, self.home)
-                    commands += [{"motor": f"joint{i + 1}", "value": float(a)} for i, a in enumerate(self.pose)]
+                    commands += self._move(r, emission.verb)
                 elif line == "hand":
                     r.gripper = self._gripper(emission.verb, emission.args, r.gripper)
                     commands.append({"motor": "gripper", "value": r.gripper})
             r.finished = r.finished or "final" in result.found
+            r.loaded = r.plan.memory.get("carried", 0.0) > 0.0
         if commands:
             plan = ",".join(r.template for r in running)
             module = taken.get("arm") or next(iter(taken.values()))  # the arm's module, else the hand's
             outputs["motor"] = [{"commands": commands, "plan": plan, "module": module, "modules": taken}]
         return outputs
+
+    def _move(self, running: RunningPlan, verb: str) -> list[dict[str, Any]]:
+        """Motor command generation from the estimate: one named move (Eq. 1-9) as joint commands."""
+        assert running.estimator is not None and self.pose is not None
+        target = move(self.arm, self.pose, verb, self.home, self.params.step)
+        motion = tuple(t - x for t, x in zip(target, self.pose, strict=True))
+        running.estimator.commanded(motion)  # the efference copy
+        if any(abs(m) > 1e-12 for m in motion):
+            running.moves += 1
+        return self._joint_commands(target, motion)
+
+    def _joint_commands(self, target: Pose, motion: tuple[float, ...]) -> list[dict[str, Any]]:
+        """Position drive: the target angles; velocity drive: the speeds that cover the motion in a step."""
+        if self.params.drive == "velocity":
+            dt = self._dt()
+            return [{"motor": f"joint{i + 1}", "value": float(m / dt)} for i, m in enumerate(motion)]
+        return [{"motor": f"joint{i + 1}", "value": float(a)} for i, a in enumerate(target)]
+
+    def _hold(self) -> Outputs:
+        """Velocity drive: a stopped plan holds its pose, moving back a share of the way each step."""
+        held = [r for r in self.plans.values() if r.stopped and r.estimator is not None and self._estimating(r)]
+        if not held or self.pose is None:
+            return {}
+        r = held[0]
+        if r.last_tick != self.tick:
+            self._estimate(r, None)
+        assert r.held_pose is not None and r.estimator is not None
+        gain = self.params.hold_gain
+        motion = tuple(gain * (h - x) for h, x in zip(r.held_pose, self.pose, strict=True))
+        r.estimator.commanded(motion)
+        target = tuple(x + m for x, m in zip(self.pose, motion, strict=True))
+        commands = self._joint_commands(target, motion)  # type: ignore[arg-type]
+        return {"motor": [{"commands": commands, "plan": r.template, "module": "hold", "modules": {"arm": "hold"}}]}
 
     def _gripper(self, verb: str, args: tuple[float, ...], last: float) -> float:
         if verb == "open":

@@ -1,7 +1,8 @@
 """Sensory Motor Memory: the SMS's long-term memory, in a crash-safe SQLite store.
 
-It holds the motor plan templates: the network files' text, by template name, with a
-version that grows each time a template changes.
+It holds the motor plan templates (the network files' text, by template name, with a
+version that grows each time a template changes) and the memory of errors of chapter 5
+(n errors, s switches of their sign and the current error type, by template: lines 1196-1199).
 
 The store is SQLite in WAL mode with full synchronous commits: every write is one
 transaction, so a process killed at any moment leaves the last committed state, and
@@ -11,7 +12,9 @@ the memory in the process only (the SMS core given no store directory).
 
 from __future__ import annotations
 
+import math
 import sqlite3
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +25,34 @@ CREATE TABLE IF NOT EXISTS templates (
     source TEXT NOT NULL,
     version INTEGER NOT NULL
 );
+CREATE TABLE IF NOT EXISTS errors (
+    name TEXT PRIMARY KEY,
+    n INTEGER NOT NULL,
+    s INTEGER NOT NULL,
+    type INTEGER NOT NULL
+);
 """
+
+
+@dataclass(frozen=True)
+class ErrorMemory:
+    """The memory of errors (ch. 5): n errors, s sign switches, the type (+1, -1; 0 before any)."""
+
+    n: int = 0
+    s: int = 0
+    type: int = 0
+
+    def after(self, error: float) -> ErrorMemory:
+        """The memory once `error` (estimated minus actual) is remembered; an error of 0 has no type.
+
+        "If the two errors have different types, one instance of error-switching will be
+        accumulated to variable s; otherwise the value of s does not change" (line 1197).
+        """
+        if not math.isfinite(error) or error == 0.0:
+            return self
+        kind = 1 if error > 0 else -1
+        switched = self.type != 0 and kind != self.type
+        return ErrorMemory(self.n + 1, self.s + int(switched), kind)
 
 
 class SensoryMotorMemory:
@@ -65,6 +95,29 @@ class SensoryMotorMemory:
         """Every stored template: name -> (text, source, version), by name."""
         rows = self.db.execute("SELECT name, text, source, version FROM templates ORDER BY name").fetchall()
         return {r[0]: (r[1], r[2], int(r[3])) for r in rows}
+
+    # ----- the memory of errors ------------------------------------------------------------
+    def errors(self, name: str) -> ErrorMemory:
+        """The memory of errors kept for template `name` (empty if none yet)."""
+        row = self.db.execute("SELECT n, s, type FROM errors WHERE name = ?", (name,)).fetchone()
+        return ErrorMemory() if row is None else ErrorMemory(int(row[0]), int(row[1]), int(row[2]))
+
+    def remember_error(self, name: str, error: float) -> ErrorMemory:
+        """Update template `name`'s memory of errors with one trial's error; returns the new memory."""
+        with self._transaction():
+            row = self.db.execute("SELECT n, s, type FROM errors WHERE name = ?", (name,)).fetchone()
+            before = ErrorMemory() if row is None else ErrorMemory(int(row[0]), int(row[1]), int(row[2]))
+            after = before.after(error)
+            self.db.execute(
+                "INSERT OR REPLACE INTO errors (name, n, s, type) VALUES (?, ?, ?, ?)",
+                (name, after.n, after.s, after.type),
+            )
+            return after
+
+    def forget_errors(self, name: str) -> None:
+        """Empty template `name`'s memory of errors (a new sequence of trials)."""
+        with self._transaction():
+            self.db.execute("DELETE FROM errors WHERE name = ?", (name,))
 
     # ----- housekeeping ----------------------------------------------------------------
     def check(self) -> str:

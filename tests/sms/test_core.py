@@ -103,7 +103,7 @@ def test_mpt_selection_specifies_and_starts_the_plan():
     assert gripper == [pytest.approx(0.0656)]  # the first MGA peak: a fixed MGA when execution starts (line 955)
     assert sms.running().plan.values["grip_aperture"] == pytest.approx(0.026)  # specified before it: Eq. 10
     assert [c["motor"] for c in body["commands"]] == ["joint1", "joint2", "joint3", "gripper"]
-    assert set(out) == {"motor"}  # awareness of execution is not the SMS's (the expectation codelet is attention's)
+    assert set(out) == {"motor", "estimate"}  # no expectation: awareness of execution is not the SMS's
     assert sms.running().last.found == ("initial",)  # the plan's own check point
     assert sms.running().specified.source == "dorsal"
 
@@ -128,7 +128,8 @@ def test_a_second_behavior_for_the_running_template_is_ignored_unless_restart_af
 def test_stop_then_nothing_until_a_new_behavior():
     sms = core()
     sms.step(2, {"dorsal": [dorsal(2)], "behavior": [behavior()]})
-    assert sms.step(12, {"dorsal": [dorsal(12)], "behavior": [behavior("stop")]}) == {}
+    stopping = sms.step(12, {"dorsal": [dorsal(12)], "behavior": [behavior("stop")]})
+    assert "motor" not in stopping and stopping["estimate"][0]["stop"]["seen"] is None  # nothing shown: no error
     assert sms.step(22, {"dorsal": [dorsal(22)]}) == {}
     assert sms.running().stopped
     assert "motor" in sms.step(32, {"dorsal": [dorsal(32)], "behavior": [behavior(id="b9")]})

@@ -68,9 +68,9 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    from .experiments import grip
+    from .experiments import grip, lift
 
-    experiments = {"grip": grip.main}
+    experiments = {"grip": grip.main, "lift": lift.main}
     out = Path(args.out or f"out/{args.name}{'-quick' if args.quick else ''}")
     return experiments[args.name](out, args.quick, args.seed, args.port, args.replot)
 
@@ -137,7 +137,8 @@ def parser() -> argparse.ArgumentParser:
     replay.add_argument("--module", action="append", help="module to replay (repeatable; default: every module)")
     replay.set_defaults(func=_replay)
     experiment = sub.add_parser("experiment", help="rerun a chapter's experiments on the live mind: figures and tables")
-    experiment.add_argument("name", choices=["grip"], help="grip: chapter 4 (Fig. 12-15, robustness)")
+    experiment.add_argument("name", choices=["grip", "lift"],
+                            help="grip: chapter 4 (Fig. 12-15, robustness); lift: chapter 5 (Fig. 19, 20)")
     experiment.add_argument("--quick", action="store_true", help="a reduced size (what CI runs)")
     experiment.add_argument("--out", help="output folder (default out/<name>)")
     experiment.add_argument("--seed", type=int, default=0)

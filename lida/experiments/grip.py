@@ -18,7 +18,7 @@ import numpy as np
 
 from . import paths as scene
 from .measures import GripTrace, aperture_at_close, aperture_profile, grip_trace, max_aperture_before_close
-from .runner import Condition, Run, run_all
+from .runner import Condition, Run, recorded, run_all
 
 SPEC = "specification"
 
@@ -384,17 +384,6 @@ def _peaks(profile: dict[str, float | None]) -> str:
 
 def _yes(p: dict[str, bool]) -> str:
     return ", ".join(f"{k}={'yes' if v else 'no'}" for k, v in p.items())
-
-
-def recorded(conditions: list[Condition], out: Path) -> list[Run]:
-    """The runs of an earlier call, from their recordings (to draw the figures again)."""
-    runs = []
-    for condition in conditions:
-        recording = out / "recordings" / f"{condition.name}.mcap"
-        if not recording.is_file():
-            raise FileNotFoundError(f"{recording}: no recording of condition {condition.name}; run without --replot")
-        runs.append(Run(condition, recording, 0.0, 0))
-    return runs
 
 
 def main(out: Path, quick: bool, seed: int = 0, port: int = 7600, replot: bool = False) -> int:

@@ -98,3 +98,14 @@ def run_all(conditions: Iterable[Condition], out: Path, port: int = 7600) -> lis
         left = (time.monotonic() - started) / index * (len(conditions) - index)
         print(f"{run.seconds:.1f} s (about {left:.0f} s to go)", flush=True)
     return runs
+
+
+def recorded(conditions: list[Condition], out: Path) -> list[Run]:
+    """The runs of an earlier call, from their recordings (to draw the figures again)."""
+    runs = []
+    for condition in conditions:
+        recording = out / "recordings" / f"{condition.name}.mcap"
+        if not recording.is_file():
+            raise FileNotFoundError(f"{recording}: no recording of condition {condition.name}; run without --replot")
+        runs.append(Run(condition, recording, 0.0, 0))
+    return runs

@@ -17,9 +17,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from services.runtime.core import Core, ModuleParams
-from sim.experimenter import Stimulus, TrialProtocol, Trials, stimuli_at
+from sim.experimenter import STOP, LiftProtocol, LiftTrials, Stimulus, TrialProtocol, Trials, stimuli_at
+from sim.kinematics import ik_hand_down
 from sim.sensors import SensorPipeline, SensorSuite
-from sim.world import WORLD_VARIANTS, WORLDS_DIR, GripWorld, ObjectOverrides
+from sim.world import WORLD_VARIANTS, WORLDS_DIR, ArmDrive, ArmGeometry, GripWorld, ObjectOverrides
 
 # Home pose: fingertips at x = 0.18 m, 0.10 m above the floor, 0.08 m behind
 # the default object (x = 0.26 m), hand pointing straight down.  joint1 and
@@ -65,8 +66,11 @@ class SimParams(ModuleParams):
     world: MJCF file relative to ``sim/worlds`` (default the grip world; see
     ``sim.world.WORLD_VARIANTS`` for the pedestal, barrier, small, none and
     wide variants).  sensing_period: ticks between sensor frames (10 ticks =
-    10 ms).  home: starting pose.  objects: overrides of the target object.
+    10 ms).  home: starting pose (the lift's start pose instead when ``lift`` is
+    enabled).  objects: overrides of the target object.  arm: how joint1-3 are
+    driven (position servos, or velocity servos for the lift world).
     sensors: noise and delay per sensor group (default exact, immediate).
+    lift: chapter 5's lift trials (off by default).
     period/phase (from ModuleParams) stay 1/0: the physics steps every tick.
     """
 
@@ -78,6 +82,8 @@ class SimParams(ModuleParams):
     stimuli: list[Stimulus] = field(default_factory=list)  # the experimenter's schedule (none by default)
     trials: Trials = Trials()  # consecutive trials: the object put back after each grip
     take_away_at: int = -1  # tick the experimenter takes the object away (-1: never), e.g. once the grip began
+    arm: ArmDrive = ArmDrive()  # joint1-3's drive: position servos (default) or velocity servos, gravity compensation
+    lift: LiftTrials = LiftTrials()  # chapter 5's lift trials: start pose, masses, stop times, feedback
 
     def check(self) -> None:
         """Reject parameters that would not run, naming the field."""
@@ -93,6 +99,15 @@ class SimParams(ModuleParams):
         for stimulus in self.stimuli:
             stimulus.check()
         self.trials.check()
+        for name in ("arm", "lift"):
+            try:
+                getattr(self, name).check()
+            except ValueError as exc:
+                raise ValueError(f"{name}.{exc}") from None
+        if self.lift.enabled and self.trials.enabled:
+            raise ValueError("lift.enabled: expected trials.enabled false: both protocols would put the object back")
+        if self.lift.enabled and self.objects.absent:
+            raise ValueError("lift.enabled: expected a world with an object to hand over, got objects.absent true")
 
 
 def _body(message: Any) -> Mapping[str, Any]:
@@ -122,11 +137,16 @@ class SimCore(Core):
         params = params if params is not None else SimParams()
         params.check()
         super().__init__(params, seed)
-        self.world = GripWorld(WORLDS_DIR / params.world, params.objects)
-        self.world.reset(params.home.as_dict())
+        self.world = GripWorld(WORLDS_DIR / params.world, params.objects, params.arm)
+        lift = params.lift
+        self._lift_pose = _lift_pose(self.world.geometry, lift) if lift.enabled else None
+        if lift.enabled and self.world.object_mass() is None:
+            raise ValueError(f"lift.enabled: expected a world with an object to hand over, {params.world} has none")
+        self.world.reset(self._lift_pose or params.home.as_dict())
         self._pipeline = SensorPipeline(params.sensors, self.rng)
         self._next_tick = 0
         self._protocol = TrialProtocol(params.trials)
+        self._lift = LiftProtocol(lift)
         self.rejected: list[str] = []  # commands the robot has no motor for, dropped (most recent last)
 
     @property
@@ -144,7 +164,9 @@ class SimCore(Core):
         if tick < self._next_tick:
             raise ValueError(f"tick {tick} already simulated (next is {self._next_tick})")
         while self._next_tick < tick:
+            self._begin_tick(self._next_tick)
             self._physics_step()
+        self._begin_tick(tick)
         if tick == self.params.take_away_at:
             self.world.take_object_away()
         for message in inputs.get("motor", []):
@@ -159,16 +181,62 @@ class SimCore(Core):
         if not self._pipeline.needs_every_tick:
             self._pipeline.observe(self.world.sensors())
         frame = self._pipeline.emit()
+        truth = self._truth()
         shown = stimuli_at(self.params.stimuli, tick)
+        if self._lift_pose is not None:
+            self._add_lift(tick, frame, truth, shown)
+        else:
+            truth["trial"] = self._protocol.completed
         if shown:
             frame["stimuli"] = shown
-        truth = self.world.truth()
-        truth["trial"] = self._protocol.completed
         if self._protocol.observe_ticks(truth, self.params.sensing_period):
             jitter = self.params.trials.placement_jitter
             self.world.replace_object(float(self.rng.uniform(-jitter, jitter)) if jitter else 0.0)
             self._protocol.next_trial()
         return {"sensors": [frame], "truth": [truth]}
+
+    def _truth(self) -> dict[str, Any]:
+        """The world's ground truth with the exact joint angles and the fingertips' midpoint.
+
+        The midpoint is what the lift's feedback reports, so analyses compare like with like.
+        """
+        truth = self.world.truth()
+        (lx, ly, lz), (rx, ry, rz) = truth["tips"]
+        truth["tips_mid"] = [(lx + rx) / 2.0, (ly + ry) / 2.0, (lz + rz) / 2.0]
+        truth["joints"] = self.world.joint_angles()
+        return truth
+
+    def _begin_tick(self, tick: int) -> None:
+        """The experimenter's part of a tick, before its commands: a lift trial may start.
+
+        At a trial's start the arm goes to the start pose at rest, the object back to its
+        place at rest, with the trial's mass; the agent's commands of that tick then apply.
+        """
+        if self._lift_pose is None or not self._lift.begin(tick):
+            return
+        self.world.set_object_mass(self._lift.mass)
+        self.world.place_arm(self._lift_pose)
+        self.world.replace_object()
+
+    def _add_lift(self, tick: int, frame: dict[str, Any], truth: dict[str, Any], shown: list[str]) -> None:
+        """The lift's stop (into ``shown``), feedback (into ``frame``) and ground truth at ``tick``.
+
+        The feedback is exact, the fingertips' midpoint from the truth: once it has said
+        stop, the experimenter "turns the lights on" and the agent sees where its hand is.
+        """
+        lift = self._lift
+        stop = lift.stop_shown(tick)
+        if stop and STOP not in shown:
+            shown.append(STOP)
+        if lift.feedback_on(tick):
+            x, _, z = truth["tips_mid"]
+            frame["feedback"] = {"hand_x": x, "hand_z": z}
+        truth.update(
+            trial=lift.index,
+            trial_start=lift.start,
+            object_mass=self.world.object_mass(),
+            stop_shown=stop,
+        )
 
     def _physics_step(self) -> None:
         """One physics step, feeding the delay buffers when they need it."""
@@ -181,3 +249,12 @@ class SimCore(Core):
         """The next tick after ``tick`` at which ``step`` may return anything."""
         period = self.params.sensing_period
         return (tick // period + 1) * period
+
+
+def _lift_pose(geometry: ArmGeometry, lift: LiftTrials) -> dict[str, float]:
+    """The lift's start pose: hand down, fingertips at ``lift.start``, gripper open to ``lift.aperture``."""
+    try:
+        q = ik_hand_down(geometry, *lift.start)
+    except ValueError as exc:
+        raise ValueError(f"lift.start: expected fingertips the arm can reach, {exc}") from None
+    return {"joint1": q[0], "joint2": q[1], "joint3": q[2], "gripper": lift.aperture}

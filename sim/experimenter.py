@@ -3,11 +3,16 @@
 Kept apart from the world and the robot (dm_control's task/arena split): the world
 knows physics, the experimenter knows when a stimulus such as "stop" is shown. A
 stimulus appears in the sensor frames whose tick falls in [start, start + duration).
+
+Chapter 5's lift (``LiftTrials``): the experimenter hands the robot an object of a
+mass the agent does not know, lets it lift, says "stop" at a chosen time and then
+shows it where its hand really is (``LiftProtocol.feedback_on``), trial after trial.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
@@ -78,3 +83,107 @@ def stimuli_at(schedule: list[Stimulus], tick: int) -> list[str]:
         if stimulus.shown(tick) and stimulus.name not in names:
             names.append(stimulus.name)
     return names
+
+
+#: The stimulus the lift experimenter shows to stop the lift.
+STOP = "stop"
+
+
+@dataclass(frozen=True)
+class LiftTrials:
+    """Chapter 5's lift trials: grip, lift, stop on the experimenter's word, see the hand.
+
+    Trial k starts at tick T_k (T_0 = ``first``, T_{k+1} = T_k + stops[k] + tail): the arm
+    is put at rest at the start pose (fingertips at ``start``, gripper open to
+    ``aperture``, around the object), the object back at its place at rest, its mass
+    ``masses[k % len]``. "stop" is shown from T_k + stops[k % len] for ``stop_duration``
+    ticks; from then until the trial ends the frames carry the hand's true position.
+    Lists cycle independently: lengths without a common factor vary their pairing. Both
+    lists are the scenario's to declare (empty by default; enabled needs them).
+    """
+
+    enabled: bool = False  # true: the experimenter runs lift trials (and the arm starts at `start`)
+    start: tuple[float, float] = (0.26, 0.028)  # fingertips' x, z at a trial's start (world frame, m)
+    aperture: float = 0.04  # gripper opening at a trial's start, m
+    masses: list[float] = field(default_factory=list)  # kg, trial k: masses[k % len] (scenario content: declare it)
+    stops: list[int] = field(default_factory=list)  # ticks from a trial's start to its stop, cycled (declare it)
+    stop_duration: int = 300  # ticks the stop stimulus stays shown
+    tail: int = 600  # ticks from the stop's showing to the next trial's start
+    first: int = 0  # tick the first trial starts
+
+    def check(self) -> None:
+        """Reject schedules that would not run, naming the field."""
+        if len(self.start) != 2 or not all(math.isfinite(v) for v in self.start):
+            raise ValueError(f"start: expected 2 finite numbers (x, z in m), got {self.start!r}")
+        if not (math.isfinite(self.aperture) and self.aperture >= 0.0):
+            raise ValueError(f"aperture: expected a number >= 0 (m), got {self.aperture!r}")
+        if (self.enabled and not self.masses) or not all(math.isfinite(m) and m > 0.0 for m in self.masses):
+            raise ValueError(f"masses: expected a non-empty list of numbers > 0 (kg), got {self.masses!r}")
+        if (self.enabled and not self.stops) or not all(_is_int(t) and t >= 0 for t in self.stops):
+            raise ValueError(f"stops: expected a non-empty list of integers >= 0 (ticks), got {self.stops!r}")
+        if not (_is_int(self.stop_duration) and self.stop_duration >= 1):
+            raise ValueError(f"stop_duration: expected an integer >= 1 (ticks), got {self.stop_duration!r}")
+        if not (_is_int(self.tail) and self.tail >= self.stop_duration):
+            raise ValueError(
+                f"tail: expected an integer >= stop_duration ({self.stop_duration}): the stop ends within "
+                f"its trial, got {self.tail!r}"
+            )
+        if not (_is_int(self.first) and self.first >= 0):
+            raise ValueError(f"first: expected an integer >= 0 (tick), got {self.first!r}")
+
+    def mass(self, k: int) -> float:
+        """The object's mass in trial ``k``, kg."""
+        return self.masses[k % len(self.masses)]
+
+    def stop_after(self, k: int) -> int:
+        """Ticks from trial ``k``'s start to its stop."""
+        return self.stops[k % len(self.stops)]
+
+    def trial_start(self, k: int) -> int:
+        """T_k, the tick trial ``k`` starts (for schedules and analyses; the protocol counts on)."""
+        return self.first + sum(self.stop_after(i) + self.tail for i in range(k))
+
+
+def _is_int(value: object) -> bool:
+    """An integer that is not a bool (a declaration's true is no tick count)."""
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+class LiftProtocol:
+    """Where the lift trials stand: told every simulated tick, in order, by ``begin``.
+
+    Before ``first`` no trial has started (``index`` -1).
+    """
+
+    def __init__(self, lift: LiftTrials) -> None:
+        self.lift = lift
+        self.index = -1  # the current trial, -1 before the first
+        self.start = -1  # T_index
+        self.next_start = lift.first if lift.enabled else -1  # T_{index+1}
+        self.stop = -1  # the tick the current trial's stop is shown
+
+    def begin(self, tick: int) -> bool:
+        """Called at the start of every simulated tick; True when a trial starts at ``tick``.
+
+        Then the caller resets the arm and the object and sets ``mass``.
+        """
+        if tick != self.next_start:
+            return False
+        self.index += 1
+        self.start = tick
+        self.stop = tick + self.lift.stop_after(self.index)
+        self.next_start = self.stop + self.lift.tail
+        return True
+
+    @property
+    def mass(self) -> float:
+        """The current trial's object mass, kg."""
+        return self.lift.mass(max(self.index, 0))
+
+    def stop_shown(self, tick: int) -> bool:
+        """True while the current trial's stop stimulus is shown."""
+        return self.index >= 0 and self.stop <= tick < self.stop + self.lift.stop_duration
+
+    def feedback_on(self, tick: int) -> bool:
+        """True from the stop's showing until the trial ends: the frames carry the true hand position."""
+        return self.index >= 0 and self.stop <= tick < self.next_start

@@ -34,6 +34,12 @@ WORLD_VARIANTS: dict[str, str] = {
 ARM_JOINTS: tuple[str, ...] = ("joint1", "joint2", "joint3")
 FINGER_JOINTS: tuple[str, str] = ("finger_left", "finger_right")
 HELD_JOINTS: tuple[str, str] = ("joint0", "joint4")
+#: Bodies of the arm whose weight the velocity-driven lift world compensates (never the base, never the object).
+ARM_BODIES: tuple[str, ...] = ("arm0", "arm1", "arm2", "arm3", "arm4", "finger_left", "finger_right")
+#: Arm drives: stiff position servos (target angle, rad) or velocity servos (target speed, rad/s).
+DRIVES: tuple[str, str] = ("position", "velocity")
+#: Command range (rad/s) of a velocity-driven joint: wide, so the force limit, not the range, bounds the speed.
+VELOCITY_CTRL_LIMIT = 5.0
 OBJECT_BODY = "object"
 OBJECT_GEOM = "object_geom"
 #: How far (m, horizontally from the hand) vision sees an object.
@@ -57,15 +63,42 @@ class ObjectOverrides:
     pos: tuple[float, float, float] | None = None  # its centre, m (none: as in the file)
     width: float | None = None  # along the gripping axis, m
     height: float | None = None  # m
+    mass: float | None = None  # kg (inertia follows: MuJoCo infers it from the geom)
 
     def check(self) -> None:
         """Reject overrides MjSpec would accept but the physics cannot use."""
         if self.pos is not None and (len(self.pos) != 3 or not all(math.isfinite(v) for v in self.pos)):
             raise ValueError(f"pos: expected 3 finite numbers, got {self.pos!r}")
-        for name in ("width", "height"):
+        for name in ("width", "height", "mass"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name}: expected a number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ArmDrive:
+    """How joint1-3 are driven, applied to the MJCF by MjSpec when the model is built.
+
+    ``position`` (the file's stiff servos) holds any pose whatever the hand carries.
+    ``velocity`` makes each joint a velocity servo of gain ``velocity_gains`` (N m s/rad),
+    like a DC motor whose speed droops under load, within the file's force limits:
+    then a heavier object slows a lift. ``gravity_compensation`` cancels the weight of
+    the arm's own bodies (``ARM_BODIES``, never the object), so only the load drags.
+    """
+
+    drive: str = "position"  # "position" (commands in rad) or "velocity" (commands in rad/s)
+    velocity_gains: tuple[float, float, float] = (5.0, 4.0, 2.0)  # kv of joint1-3 in velocity drive, N m s/rad
+    gravity_compensation: bool = False  # true: the arm's own weight is compensated (MuJoCo gravcomp)
+
+    def check(self) -> None:
+        """Reject drives the model cannot be built with, naming the field."""
+        if self.drive not in DRIVES:
+            raise ValueError(f"drive: expected one of {', '.join(DRIVES)}, got {self.drive!r}")
+        gains = self.velocity_gains
+        if len(gains) != len(ARM_JOINTS) or not all(math.isfinite(k) and k > 0.0 for k in gains):
+            raise ValueError(f"velocity_gains: expected {len(ARM_JOINTS)} numbers > 0 (N m s/rad), got {gains!r}")
+        if not isinstance(self.gravity_compensation, bool):
+            raise ValueError(f"gravity_compensation: expected true or false, got {self.gravity_compensation!r}")
 
 
 @dataclass(frozen=True)
@@ -91,8 +124,10 @@ class ArmGeometry:
         return d
 
 
-def build_model(mjcf_path: str | Path, objects: ObjectOverrides | None = None) -> mujoco.MjModel:
-    """Compile ``mjcf_path``, editing the target object through MjSpec.
+def build_model(
+    mjcf_path: str | Path, objects: ObjectOverrides | None = None, arm: ArmDrive | None = None
+) -> mujoco.MjModel:
+    """Compile ``mjcf_path``, editing the target object and the arm's drive through MjSpec.
 
     Edits go through the spec (never through XML strings) so includes and
     defaults keep working for every world variant.
@@ -101,7 +136,27 @@ def build_model(mjcf_path: str | Path, objects: ObjectOverrides | None = None) -
     if objects is not None:
         objects.check()
         _apply_overrides(spec, objects)
+    if arm is not None:
+        arm.check()
+        _apply_drive(spec, arm)
     return spec.compile()
+
+
+def _apply_drive(spec: mujoco.MjSpec, arm: ArmDrive) -> None:
+    """Turn joint1-3's servos into velocity servos and/or compensate the arm's weight.
+
+    The force limits stay the file's; the command range is widened (the position
+    servos inherit theirs from the joint range, which means nothing for a speed).
+    """
+    if arm.drive == "velocity":
+        for joint, kv in zip(ARM_JOINTS, arm.velocity_gains, strict=True):
+            actuator = spec.actuator(joint)
+            actuator.set_to_velocity(kv=kv)
+            actuator.inheritrange = 0.0
+            actuator.ctrlrange = [-VELOCITY_CTRL_LIMIT, VELOCITY_CTRL_LIMIT]
+    if arm.gravity_compensation:
+        for name in ARM_BODIES:
+            spec.body(name).gravcomp = 1.0
 
 
 def _apply_overrides(spec: mujoco.MjSpec, objects: ObjectOverrides) -> None:
@@ -117,6 +172,8 @@ def _apply_overrides(spec: mujoco.MjSpec, objects: ObjectOverrides) -> None:
     geom = spec.geom(OBJECT_GEOM)
     if objects.width is not None:
         geom.size[1] = objects.width / 2.0
+    if objects.mass is not None:
+        geom.mass = objects.mass
     if objects.height is not None:
         old_half = float(geom.size[2])
         geom.size[2] = objects.height / 2.0
@@ -124,6 +181,13 @@ def _apply_overrides(spec: mujoco.MjSpec, objects: ObjectOverrides) -> None:
             body.pos[2] = float(body.pos[2]) - old_half + objects.height / 2.0
     if objects.pos is not None:
         body.pos = list(objects.pos)
+
+
+def _check_home(home: Mapping[str, float]) -> None:
+    """Reject a pose naming joints the arm does not have (a typo must not leave a joint at 0)."""
+    unknown = set(home) - {*ARM_JOINTS, "gripper"}
+    if unknown:
+        raise KeyError(f"unknown home keys {sorted(unknown)}; known: {[*ARM_JOINTS, 'gripper']}")
 
 
 def _vec(a: Iterable[float]) -> list[float]:
@@ -150,10 +214,13 @@ class GripWorld:
     same commands -> same states.
     """
 
-    def __init__(self, mjcf_path: str | Path, objects: ObjectOverrides | None = None) -> None:
-        """Build the model (with optional object overrides) and reset to qpos0."""
+    def __init__(
+        self, mjcf_path: str | Path, objects: ObjectOverrides | None = None, arm: ArmDrive | None = None
+    ) -> None:
+        """Build the model (with optional object overrides and arm drive) and reset to qpos0."""
         self.path = Path(mjcf_path)
-        self.model = build_model(self.path, objects)
+        self.model = build_model(self.path, objects, arm)
+        self.drive = (arm or ArmDrive()).drive
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.motors: tuple[str, ...] = tuple(m.actuator(i).name for i in range(m.nu))
@@ -190,6 +257,9 @@ class GripWorld:
         self._grip_site = m.site("grip_center").id
         self._joint3_id = m.joint("joint3").id
         self._base_id = m.body("base").id
+        self._base_qadr = int(m.jnt_qposadr[m.joint("base_x").id])
+        # Every degree of freedom of the robot (base, arm, fingers): what a trial start stops.
+        self._robot_dofs = [i for i in range(m.nv) if int(m.body_rootid[m.dof_bodyid[i]]) == base_root]
         object_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_GEOM)
         size = m.geom_size[object_geom]
         self._object_size = (float(2 * size[1]), float(2 * size[2])) if object_geom >= 0 else None
@@ -220,21 +290,52 @@ class GripWorld:
         )
 
     def reset(self, home: Mapping[str, float]) -> None:
-        """Put the arm at ``home`` at rest, actuator targets equal to the pose.
+        """Put the arm at ``home`` at rest, actuator targets holding the pose.
 
         ``home`` may hold joint1..joint3 (rad, missing ones stay 0) and
         ``gripper`` (aperture in m, default: closed).  Velocities are zero
-        and the object stands where the file (or overrides) put it.
+        and the object stands where the file (or overrides) put it.  The arm's
+        targets are the pose in position drive, 0 rad/s in velocity drive.
         """
-        unknown = set(home) - {*ARM_JOINTS, "gripper"}
-        if unknown:
-            raise KeyError(f"unknown home keys {sorted(unknown)}; known: {[*ARM_JOINTS, 'gripper']}")
+        _check_home(home)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
+        self._pose_arm(home)
+        mujoco.mj_forward(m, d)
+        self._stale = False
+        if self._object_id is not None:
+            self._object_rest_z = float(d.xpos[self._object_id][2])
+
+    def place_arm(self, home: Mapping[str, float]) -> None:
+        """The experimenter puts the robot at ``home`` at rest, mid-run (a new trial's start pose).
+
+        Like ``reset`` but keeping the clock, the object and the model: the base goes back
+        to x = 0 (the pose is meant relative to the world, where the object stands), every
+        robot joint stops, and the actuator targets are set as ``reset`` sets them.
+        """
+        _check_home(home)
+        d = self.data
+        d.qpos[self._base_qadr] = 0.0
+        for j in HELD_JOINTS:
+            d.qpos[self._qadr[j]] = 0.0
+        d.qvel[self._robot_dofs] = 0.0
+        d.qacc_warmstart[:] = 0.0
+        self._pose_arm(home)
+        mujoco.mj_forward(self.model, d)
+        self._stale = False
+
+    def _pose_arm(self, home: Mapping[str, float]) -> None:
+        """Set joint1-3, the fingers and their actuator targets for ``home`` (no forward pass).
+
+        Position drive: the targets are the pose, so the servos hold it. Velocity drive: the
+        targets are speeds, and 0 holds the pose still.
+        """
+        m, d = self.model, self.data
+        velocity = self.drive == "velocity"
         for j in ARM_JOINTS:
             angle = float(home.get(j, 0.0))
             d.qpos[self._qadr[j]] = angle
-            d.ctrl[self._motor_ids[j]] = angle
+            d.ctrl[self._motor_ids[j]] = 0.0 if velocity else angle
         aperture = float(home.get("gripper", self.geometry.closed_gap))
         half = min(max(aperture / 2.0, self.geometry.closed_gap / 2.0), self.geometry.max_aperture / 2.0)
         for j in FINGER_JOINTS:
@@ -243,10 +344,27 @@ class GripWorld:
         for i in range(m.nu):  # actuators with activation dynamics start settled
             if m.actuator_actadr[i] >= 0:
                 d.act[m.actuator_actadr[i]] = d.ctrl[i]
-        mujoco.mj_forward(m, d)
-        self._stale = False
-        if self._object_id is not None:
-            self._object_rest_z = float(d.xpos[self._object_id][2])
+
+    def object_mass(self) -> float | None:
+        """The target object's mass (kg) as the physics has it now (None: no object)."""
+        return None if self._object_id is None else float(self.model.body_mass[self._object_id])
+
+    def set_object_mass(self, mass: float) -> None:
+        """The experimenter hands over an object of another mass (same shape), at run time.
+
+        The inertia scales with the mass (same shape, uniform density), and the model's
+        constants that depend on masses (the constraint solver's inverse weights) are
+        recomputed, so the physics is that of a world compiled with this mass.
+        """
+        if self._object_id is None:
+            raise KeyError(f"world has no body {OBJECT_BODY!r} whose mass could change")
+        if not (math.isfinite(mass) and mass > 0.0):
+            raise ValueError(f"mass: expected a number > 0 (kg), got {mass!r}")
+        m, obj = self.model, self._object_id
+        m.body_inertia[obj] *= mass / float(m.body_mass[obj])
+        m.body_mass[obj] = mass
+        mujoco.mj_setConst(m, mujoco.MjData(m))  # a scratch state: mj_setConst overwrites the one it is given
+        self._stale = True
 
     def take_object_away(self) -> None:
         """The experimenter takes the object out of the robot's world (out of sight, far to the side)."""
@@ -280,6 +398,7 @@ class GripWorld:
 
         Unknown motors raise KeyError naming the known ones, non-finite values
         raise ValueError: a bad command must not silently corrupt the physics.
+        joint1-3 take an angle (rad) in position drive, a speed (rad/s) in velocity drive.
         The gripper's command value is the fingers' travel from closed (aperture minus
         the closed gap), the value Eq. 10 sends "to the grippers" after subtracting the gap.
         """
@@ -404,6 +523,11 @@ class GripWorld:
             object_lifted=(not supported) and rise > LIFT_THRESHOLD,
         )
         return out
+
+    def joint_angles(self) -> dict[str, float]:
+        """The exact joint1-3 angles (rad), keyed like the sensors' ``joints``: ground truth."""
+        qpos = self.data.qpos
+        return {j: float(qpos[self._qadr[j]]) for j in ARM_JOINTS}
 
     def _object_contacts(self) -> tuple[bool, set[int]]:
         """(touches anything outside the arm, finger geoms it touches).

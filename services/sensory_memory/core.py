@@ -236,6 +236,10 @@ def dorsal_values(frame: dict[str, Any]) -> dict[str, float]:
     if isinstance(nearest, dict):
         for name in ("width", "height", "distance"):
             out[f"object_{name}"] = _number(nearest.get(name))
+    feedback = frame.get("feedback")  # the experimenter's word on where the hand really is (chapter 5)
+    if isinstance(feedback, dict):
+        for name in ("hand_x", "hand_z"):
+            out[f"feedback_{name}"] = _number(feedback.get(name))
     return {k: v for k, v in out.items() if v is not None}
 
 

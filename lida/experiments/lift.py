@@ -38,13 +38,15 @@ UNIT = 10  # ticks in one of the chapter's time units: one SMS step (10 ms), one
 DURATIONS = list(range(6, 66))  # units; "the first 5 time units" are the initiation, not collected (line 1209)
 RATES = (0.9, 0.7, 0.5, 0.3, 0.1)  # Fig. 20 (a)-(e)
 LIGHT, BELIEVED, HEAVY = 0.1, 0.2, 0.3  # kg (line 1232)
-#: Ticks from a trial's start to the lift's first move, and from the stop's showing to the SMS's stop:
-#: the conscious path's two passes (the grasp target, then the stop), measured in lockstep runs of the
-#: lift scenario (`lida experiment lift` reports the durations it got). The experimenter aims its stop
-#: with them; the figures use the durations the SMS really lifted for.
-LIFT_LATENCY = 420
-STOP_LATENCY = 330
-TAIL = 450  # ticks from the stop's showing to the next trial (the stop arrives, the hand is shown)
+#: Ticks from a trial's start to the lift's first move (the grasp target's pass through the conscious
+#: path, then the grab) and from the stop's showing to the SMS's stop (the stop's pass: 330 or 510 ms,
+#: as the attention codelet's and the broadcast's refractory periods fall), measured in lockstep runs
+#: of the lift scenario. The experimenter aims its stops with them; the figures bin each lift by the
+#: duration the SMS really lifted for. A stop said at a trial's very start arrives after 12-30 units
+#: of lifting: no shorter lift can be stopped the conscious way.
+FIRST_MOVE = 210
+STOP_LATENCY = 420
+TAIL = 1200  # ticks from the stop's showing to the next trial: the stop arrives, and leaves consciousness
 BUILD_UNITS = 40  # duration of the 30 lifts that build the memory
 LAST_UNITS = 65  # duration of the last, heavy lift
 
@@ -67,7 +69,7 @@ QUICK = Size(blocks=1, durations=list(range(6, 66, 6)), repetitions=2, building=
 # ----------------------------------------------------------------------------- the experimenter's schedules
 def stop_after(units: int) -> int:
     """Ticks after a trial's start at which to say stop, so that the lift lasts about `units`."""
-    return max(LIFT_LATENCY + units * UNIT - STOP_LATENCY, 50)
+    return max(FIRST_MOVE + units * UNIT - STOP_LATENCY, 0)
 
 
 def switching_masses(rate: float, count: int, rng: np.random.Generator) -> list[float]:
@@ -81,7 +83,7 @@ def switching_masses(rate: float, count: int, rng: np.random.Generator) -> list[
 
 
 def _variant(estimation: str, masses: list[float], stops: list[int]) -> dict[str, Any]:
-    lift = {"enabled": True, "masses": masses, "stops": stops, "tail": TAIL}
+    lift = {"enabled": True, "masses": masses, "stops": stops, "stop_duration": 150, "tail": TAIL}
     return {"sim": {"lift": lift}, "sms": {"estimation": {"kind": estimation}}}
 
 

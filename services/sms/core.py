@@ -75,7 +75,6 @@ class SmsParams(ModuleParams):
     drive: str = "position"  # how the world's arm takes joint commands: "position" (targets, rad) or "velocity" (rad/s)
     velocity_gains: tuple[float, float, float] = (5.0, 4.0, 2.0)  # N m s/rad, velocity servos (as the world)
     believed_load: float = 0.0  # kg, the mass the internal model believes the hand carries (ch. 5: 0.2)
-    hold_gain: float = 0.5  # velocity drive: the share of the distance back to the held pose commanded per step
     estimation: EstimationParams = EstimationParams()  # the estimation process (ch. 5); "none" by default
 
     def check(self) -> None:
@@ -95,8 +94,6 @@ class SmsParams(ModuleParams):
             raise ValueError(f"velocity_gains: expected three positive gains, got {self.velocity_gains!r}")
         if not (math.isfinite(self.believed_load) and self.believed_load >= 0):
             raise ValueError(f"believed_load: expected a mass >= 0 kg, got {self.believed_load!r}")
-        if not 0 < self.hold_gain <= 1:
-            raise ValueError(f"hold_gain: expected a number in (0, 1], got {self.hold_gain!r}")
         for name in ("specification", "update", "estimation"):
             try:
                 getattr(self, name).check()
@@ -122,7 +119,7 @@ class RunningPlan:
     eta: float = 1.0  # the learning rate read from the memory of errors when the plan started
     moves: int = 0  # steps in which the arm line moved the arm
     loaded: bool = False  # the internal model takes the believed load as carried (the plan's `carried` memory)
-    held_pose: Pose | None = None  # velocity drive: the pose a stopped plan holds
+    halted: bool = False  # velocity drive: the zero speeds that stop the arm have been sent
     report: dict[str, Any] | None = None  # the estimate of this step, published on `estimate`
 
 
@@ -205,7 +202,7 @@ class SmsCore(Core):
             self.rng,
         )
         plan = MotorPlan(network)
-        plan.bind(specified.values)
+        plan.bind({k: v for k, v in specified.values.items() if k in network.values})  # what this template takes
         bound = {k: v for k, v in (behavior.get("bindings") or {}).items() if k in network.values}
         plan.bind({k: float(v) for k, v in bound.items() if isinstance(v, (int, float))})
         running = RunningPlan(template, dict(behavior), plan, specified, self.tick)
@@ -225,7 +222,6 @@ class SmsCore(Core):
         the fingertips' height from the estimated joints of the same frame.
         """
         running.stopped = True
-        running.held_pose = self.pose
         if running.estimator is None:
             return
         hand = self._hand(running.estimator.state)
@@ -252,13 +248,9 @@ class SmsCore(Core):
         except (KeyError, TypeError, ValueError):
             return None
 
-    def _estimating(self, running: RunningPlan) -> bool:
-        """A running plan estimates; a stopped one only while velocity drive holds it."""
-        return not running.stopped or (self.params.drive == "velocity" and running.held_pose is not None)
-
     def _estimate(self, running: RunningPlan, sensed: Pose | None) -> None:
         """One estimation step of a plan: start it on the sensed joints, or predict and correct."""
-        if not self._estimating(running):
+        if running.stopped:
             return
         if running.estimator is None:
             if sensed is None:
@@ -311,7 +303,7 @@ class SmsCore(Core):
         """One online-control step of every running plan on the latest dorsal data."""
         running = [r for r in self.plans.values() if not r.stopped]
         if not running:
-            return self._hold()
+            return self._halt()
         if not self.dorsal:
             return {}
         outputs: Outputs = {}
@@ -328,7 +320,8 @@ class SmsCore(Core):
                 r.gripper = float(self.dorsal.get("aperture", 0.0))
             if r.plan.steps > 0:  # the update process acts during execution, after the specification
                 p = self.params
-                r.plan.bind(update(p.update, p.specification, self.dorsal, self.width_tick, self.tick, r.plan.steps))
+                updated = update(p.update, p.specification, self.dorsal, self.width_tick, self.tick, r.plan.steps)
+                r.plan.bind({k: v for k, v in updated.items() if k in r.plan.network.values})
             result = r.plan.step(self._inputs())
             r.last = result
             for line, emission in result.out.items():
@@ -365,21 +358,16 @@ class SmsCore(Core):
             return [{"motor": f"joint{i + 1}", "value": float(m / dt)} for i, m in enumerate(motion)]
         return [{"motor": f"joint{i + 1}", "value": float(a)} for i, a in enumerate(target)]
 
-    def _hold(self) -> Outputs:
-        """Velocity drive: a stopped plan holds its pose, moving back a share of the way each step."""
-        held = [r for r in self.plans.values() if r.stopped and r.estimator is not None and self._estimating(r)]
-        if not held or self.pose is None:
+    def _halt(self) -> Outputs:
+        """Velocity drive: a stopped plan's arm is sent zero speeds once (position servos keep their targets)."""
+        halting = [r for r in self.plans.values() if r.stopped and r.halted is False]
+        if not halting or self.params.drive != "velocity":
             return {}
-        r = held[0]
-        if r.last_tick != self.tick:
-            self._estimate(r, None)
-        assert r.held_pose is not None and r.estimator is not None
-        gain = self.params.hold_gain
-        motion = tuple(gain * (h - x) for h, x in zip(r.held_pose, self.pose, strict=True))
-        r.estimator.commanded(motion)
-        target = tuple(x + m for x, m in zip(self.pose, motion, strict=True))
-        commands = self._joint_commands(target, motion)  # type: ignore[arg-type]
-        return {"motor": [{"commands": commands, "plan": r.template, "module": "hold", "modules": {"arm": "hold"}}]}
+        for r in halting:
+            r.halted = True
+        commands = [{"motor": f"joint{i + 1}", "value": 0.0} for i in range(3)]
+        body = {"commands": commands, "plan": halting[0].template, "module": "stop", "modules": {"arm": "stop"}}
+        return {"motor": [body]}
 
     def _gripper(self, verb: str, args: tuple[float, ...], last: float) -> float:
         if verb == "open":

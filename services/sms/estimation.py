@@ -63,7 +63,7 @@ class EstimationParams:
     sensed then are taken as the start).
     """
 
-    kind: str = "none"
+    kind: str = "none"  # "none" (dead reckoning from the commands), "kalman" (eta = 1) or "memory" (Eq. 19)
     sensor_noise: float = math.radians(0.1)  # rad, std of each sensed joint (ch. 5: 0.1 degree)
     model_noise: float = 1e-4  # rad per step, std of the internal model's prediction (calibrated)
     initial_uncertainty: float = 0.0  # rad, std of the estimate when a plan starts

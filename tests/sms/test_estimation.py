@@ -163,7 +163,9 @@ def test_the_sms_lifts_from_its_estimate_stops_and_remembers_the_error(tmp_path)
     stop = out["estimate"][0]["stop"]
     assert stop["error"] == pytest.approx(sms._hand(est.state)[1] - (believed - 0.002))
     assert stop["memory"] == {"n": 1, "s": 0, "type": 1}
-    assert out["motor"][0]["module"] == "hold"  # velocity drive holds the stopped arm
+    assert out["motor"][0]["module"] == "stop"  # velocity drive: zero speeds, once
+    assert [c["value"] for c in out["motor"][0]["commands"]] == [0.0, 0.0, 0.0]
+    assert "motor" not in sms.step(92, {"dorsal": [frame(90, joints)]})
     sms.stop()
     again = lift_sms(tmp_path)  # a new process: the memory survived, and sets eta for the next lift
     again.step(2, {"dorsal": [frame(0, joints)], "behavior": [behavior("lift")]})

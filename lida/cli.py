@@ -70,9 +70,12 @@ def _replay(args: argparse.Namespace) -> int:
 def _experiment(args: argparse.Namespace) -> int:
     from .experiments import grip, lift
 
-    experiments = {"grip": grip.main, "lift": lift.main}
     out = Path(args.out or f"out/{args.name}{'-quick' if args.quick else ''}")
-    return experiments[args.name](out, args.quick, args.seed, args.port, args.replot)
+    if args.name == "lift":
+        return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions)
+    if args.blocks is not None or args.repetitions is not None:
+        raise SystemExit("lida experiment: --blocks and --repetitions are the lift experiment's")
+    return grip.main(out, args.quick, args.seed, args.port, args.replot)
 
 
 def _params(args: argparse.Namespace) -> int:
@@ -144,6 +147,10 @@ def parser() -> argparse.ArgumentParser:
     experiment.add_argument("--seed", type=int, default=0)
     experiment.add_argument("--port", type=int, default=7600, help="first Zenoh port of the runs")
     experiment.add_argument("--replot", action="store_true", help="draw the figures again from the recordings")
+    experiment.add_argument("--blocks", type=int, help="lift: Fig. 19's blocks of 60 lifts (default 40; --quick 1)")
+    experiment.add_argument(
+        "--repetitions", type=int, help="lift: Fig. 20's sequences per switching rate (default 25; --quick 2)"
+    )
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")
     params.add_argument("module", nargs="?", help="only this module")

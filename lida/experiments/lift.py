@@ -24,7 +24,7 @@ import csv
 import json
 import math
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -381,10 +381,23 @@ def analyse(runs: list[Run], out: Path) -> dict[str, Any]:
     return summary
 
 
-def main(out: Path, quick: bool, seed: int = 0, port: int = 7600, replot: bool = False) -> int:
+def main(
+    out: Path,
+    quick: bool,
+    seed: int = 0,
+    port: int = 7600,
+    replot: bool = False,
+    blocks: int | None = None,
+    repetitions: int | None = None,
+) -> int:
     """Run the lift experiments (or, with replot, reuse their recordings) and write their outputs into `out`."""
+    size = QUICK if quick else FULL
+    for name, value in (("blocks", blocks), ("repetitions", repetitions)):
+        if value is not None and value < 1:
+            raise SystemExit(f"lida experiment lift: --{name} must be 1 or more, got {value}")
+    size = replace(size, blocks=blocks or size.blocks, repetitions=repetitions or size.repetitions)
     out.mkdir(parents=True, exist_ok=True)
-    todo = conditions(QUICK if quick else FULL, seed)
+    todo = conditions(size, seed)
     runs = recorded(todo, out) if replot else run_all(todo, out, port)
     summary = analyse(runs, out)
     print(table(summary))

@@ -4,10 +4,16 @@ errors grows by one error a lift."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 from recorder.reader import in_tick_order
 from tests.e2e.conftest import run_mind
+from tests.support.procs import ROOT, free_port_base
 
 pytestmark = pytest.mark.e2e
 
@@ -67,3 +73,41 @@ def test_the_sms_estimates_every_step_of_a_lift_and_remembers_each_error(lift_ru
     frames = [e["frame_tick"] for e in moving]
     assert all(b - a == 10 for a, b in zip(frames, frames[1:], strict=False) if b - a < 100)  # every 10 ms step
     assert {e["estimation"] for e in estimates} == {"memory"}
+
+
+def test_the_lift_experiment_runs_at_a_reduced_size_and_keeps_the_chapter_s_directions(tmp_path):
+    """`lida experiment lift --quick`: every output, and the direction of each of the chapter's statements.
+
+    The directions are what the quick size can show (one block of ten stops, two sequences of eight
+    lifts per rate, at 10 % and 90 %); exact values are the full run's (README).
+    """
+    out = tmp_path / "lift"
+    lida = str(Path(sys.executable).with_name("lida"))
+    done = subprocess.run(
+        [lida, "experiment", "lift", "--quick", "--out", str(out), "--port", str(free_port_base(12))],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    for name in ("fig19.png", "fig20.png", "lifts.csv", "summary.json", "summary.txt"):
+        assert (out / name).is_file(), name
+    summary = json.loads((out / "summary.json").read_text())
+    f19, f20 = summary["fig19"], summary["fig20"]
+    assert f19["pairs"] >= 8 and f19["mean_error_mm"] > 0  # overestimated (measured: the physics and the model)
+    assert f19["shown_minus_truth_max_mm"] < 1e-6  # the memory got exactly the error the figures show
+    low, high = f20["rate10"], f20["rate90"]
+    assert low["eta_mean"] > 1.4 and high["eta_mean"] < 0.6  # Eq. 17-18 on the signs the physics gave
+    assert low["error_sign_follows_mass"] > 0.8 and high["error_sign_follows_mass"] > 0.8  # heavier: over
+    assert low["mean_abs_error_mm"] < high["mean_abs_error_mm"]  # the steadier world, the smaller the error
+    none, kalman = f20["none"], f20["kalman"]
+    assert none["last_mm"] > 2 * kalman["last_mm"] > 0  # dead reckoning drifts; the correction bounds it
+    replot = subprocess.run(
+        [lida, "experiment", "lift", "--quick", "--out", str(out), "--replot"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert replot.returncode == 0 and json.loads((out / "summary.json").read_text()) == summary

@@ -1,0 +1,47 @@
+"""The lift experiment's schedules and statements, without running the mind."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lida.experiments import lift
+
+
+@pytest.mark.parametrize("rate", [0.1, 0.3, 0.5, 0.7, 0.9])
+def test_a_sequence_switches_its_mass_at_the_declared_rate(rate):
+    masses = lift.switching_masses(rate, 30, np.random.default_rng(4))
+    switches = sum(a != b for a, b in zip(masses, masses[1:], strict=False))
+    assert switches == round(rate * 29) and set(masses) <= {lift.LIGHT, lift.HEAVY}
+
+
+def test_the_experimenter_aims_each_stop_at_a_duration_and_never_before_the_trial():
+    assert lift.stop_after(65) - lift.stop_after(64) == lift.UNIT
+    assert lift.stop_after(6) == 0  # a stop takes longer than six units to go the conscious way
+
+
+def test_the_conditions_cover_both_figures_and_the_two_beyond_them():
+    size = lift.Size(blocks=2, durations=[6, 30, 65], repetitions=3, building=5, rates=(0.9, 0.1))
+    runs = lift.conditions(size, seed=1)
+    names = [c.name for c in runs]
+    assert names[:2] == ["fig19_block00", "fig19_block01"] and names[-2:] == ["fig20_kalman", "fig20_none"]
+    sequences = [c for c in runs if c.name.startswith("fig20_rate")]
+    assert len(sequences) == 6 and all(c.base == "lift" for c in runs)
+    one = sequences[0].overlay
+    assert one["sms"]["estimation"]["kind"] == "memory" and one["sim"]["lift"]["masses"][-1] == lift.HEAVY
+    assert len(one["sim"]["lift"]["masses"]) == len(one["sim"]["lift"]["stops"]) == 6
+    assert runs[0].overlay["sms"]["estimation"]["kind"] == "kalman"  # Fig. 19: no memory of errors
+    assert runs[0].overlay["sim"]["lift"]["masses"] == [lift.BELIEVED]
+
+
+def test_a_statement_that_does_not_hold_says_so():
+    f19 = {"mean_error_mm": -0.2, "share_overestimated": 0.3, "peak_units": 50, "peak_mm": 0.1, "last_mm": 0.1}
+    rows = lift.statements(f19, {})
+    assert [r["holds"] for r in rows] == [False, False]
+    assert "NO" in lift.table({"statements": rows})
+
+
+def test_the_band_is_the_mean_s_95_percent_interval():
+    mean, half, n = lift.mean_band([1.0, 2.0, 3.0, 4.0])
+    assert (mean, n) == (2.5, 4) and half == pytest.approx(1.96 * np.std([1, 2, 3, 4], ddof=1) / 2)
+    assert lift.mean_band([])[2] == 0

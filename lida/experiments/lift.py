@@ -188,6 +188,7 @@ def fig19(runs: list[Run]) -> dict[str, Any]:
         everything = [e for u in units for e in by_units[u]]
         peak = int(np.argmax(means))
         out.update(
+            durations_reached=[units[0], units[-1]],
             mean_error_mm=_mm(float(np.mean(everything))),
             share_overestimated=round(float(np.mean([e > 0 for e in everything])), 3),
             peak_units=units[peak],
@@ -251,6 +252,16 @@ def _mm(value: float | None) -> float | None:
 def statements(f19: dict[str, Any], f20: dict[str, Any]) -> list[dict[str, Any]]:
     """The chapter's statements beside what the runs show; `holds` says whether ours agrees in direction."""
     rows: list[dict[str, Any]] = []
+    if "durations_reached" in f19:
+        first, last = f19["durations_reached"]
+        rows.append(
+            _row(
+                "Fig. 19",
+                "stops at 6-65 units, 2,400 pairs",
+                f"stops at {first}-{last} units (of those aimed at 6-65), {f19['pairs']} pairs",
+                first <= DURATIONS[0] and last >= DURATIONS[-1] and f19["pairs"] >= 2400,
+            )
+        )
     if "mean_error_mm" in f19:
         rows.append(
             _row(

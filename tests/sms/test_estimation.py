@@ -89,6 +89,26 @@ def test_the_estimator_is_eq_12_to_19_on_a_known_linear_system(eta_value):
         assert np.std(errors[50:]) < 0.8 * np.std(raw[50:])
 
 
+def test_with_eta_one_it_is_filterpy_s_own_kalman_filter():
+    from filterpy.kalman import KalmanFilter
+
+    rng = np.random.default_rng(5)
+    params = EstimationParams(kind="kalman", sensor_noise=0.01, model_noise=0.003)
+    est = Estimator(params, (0.0, 0.0, 0.0))
+    kf = KalmanFilter(dim_x=3, dim_z=3, dim_u=3)
+    kf.F, kf.B, kf.H = np.eye(3), np.eye(3), np.eye(3)
+    kf.x, kf.P = np.zeros((3, 1)), np.zeros((3, 3))
+    kf.Q, kf.R = np.eye(3) * 0.003**2, np.eye(3) * 0.01**2
+    u = np.zeros(3)
+    for _ in range(100):
+        z = rng.normal(0, 0.05, 3)
+        kf.predict(u=u.reshape(3, 1))
+        kf.update(z.reshape(3, 1))
+        np.testing.assert_allclose(est.step(tuple(z)), kf.x.ravel(), atol=1e-12)
+        u = rng.normal(0, 0.01, 3)
+        est.commanded(tuple(u))
+
+
 def test_plain_kalman_ignores_eta_and_none_dead_reckons():
     start = (0.1, 1.6, 1.4)
     plain = Estimator(EstimationParams(kind="kalman"), start, eta_value=1.5)

@@ -17,9 +17,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from services.runtime.core import Core, ModuleParams
-from sim.experimenter import STOP, LiftProtocol, LiftTrials, Stimulus, TrialProtocol, Trials, stimuli_at
+from sim.experimenter import STOP, LiftProtocol, LiftTrials, PushTrials, Stimulus, TrialProtocol, Trials, stimuli_at
 from sim.kinematics import ik_hand_down
-from sim.sensors import SensorPipeline, SensorSuite
+from sim.push_world import PushWorld, StuckSensor
+from sim.sensors import PUSH_GROUPS, SensorPipeline, SensorSuite
 from sim.world import WORLD_VARIANTS, WORLDS_DIR, ArmDrive, ArmGeometry, GripWorld, ObjectOverrides
 
 # Home pose: fingertips at x = 0.18 m, 0.10 m above the floor, 0.08 m behind
@@ -28,6 +29,11 @@ from sim.world import WORLD_VARIANTS, WORLDS_DIR, ArmDrive, ArmGeometry, GripWor
 # (sim.kinematics.ik_hand_down); joint2 closes Eq. 1 exactly.
 _HOME_JOINT1 = 0.1248
 _HOME_JOINT3 = 1.2404
+
+#: The robots a world may hold: chapter 4-5's arm (``GripWorld``), chapter 6's wheeled robot (``PushWorld``).
+ROBOTS: tuple[str, str] = ("arm", "wheeled")
+#: The wheeled robot's worlds in sim/worlds.
+WHEELED_WORLDS: tuple[str, ...] = ("push.xml",)
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,10 @@ class SimParams(ModuleParams):
     driven (position servos, or velocity servos for the lift world).
     sensors: noise and delay per sensor group (default exact, immediate).
     lift: chapter 5's lift trials (off by default).
+    robot: which robot the world holds, "arm" (chapter 4-5, the grip worlds) or "wheeled"
+    (chapter 6, ``world = "push.xml"``); declared, so a scenario says which body its mind
+    has and the parameters that only mean something for the other robot are rejected up
+    front. push: chapter 6's box-pushing trials (wheeled robot only, off by default).
     period/phase (from ModuleParams) stay 1/0: the physics steps every tick.
     """
 
@@ -84,6 +94,8 @@ class SimParams(ModuleParams):
     take_away_at: int = -1  # tick the experimenter takes the object away (-1: never), e.g. once the grip began
     arm: ArmDrive = ArmDrive()  # joint1-3's drive: position servos (default) or velocity servos, gravity compensation
     lift: LiftTrials = LiftTrials()  # chapter 5's lift trials: start pose, masses, stop times, feedback
+    robot: str = "arm"  # "arm" (grip and lift worlds, GripWorld) or "wheeled" (push.xml, PushWorld)
+    push: PushTrials = PushTrials()  # chapter 6's box-pushing trials: the world put back every steps x step_ticks
 
     def check(self) -> None:
         """Reject parameters that would not run, naming the field."""
@@ -99,7 +111,7 @@ class SimParams(ModuleParams):
         for stimulus in self.stimuli:
             stimulus.check()
         self.trials.check()
-        for name in ("arm", "lift"):
+        for name in ("arm", "lift", "push"):
             try:
                 getattr(self, name).check()
             except ValueError as exc:
@@ -108,6 +120,31 @@ class SimParams(ModuleParams):
             raise ValueError("lift.enabled: expected trials.enabled false: both protocols would put the object back")
         if self.lift.enabled and self.objects.absent:
             raise ValueError("lift.enabled: expected a world with an object to hand over, got objects.absent true")
+        self._check_robot()
+
+    def _check_robot(self) -> None:
+        """The world and the parameters fit the declared robot."""
+        if self.robot not in ROBOTS:
+            raise ValueError(f"robot: expected one of {', '.join(ROBOTS)}, got {self.robot!r}")
+        wheeled = self.robot == "wheeled"
+        if wheeled != (self.world in WHEELED_WORLDS):
+            expected = ", ".join(WHEELED_WORLDS) if wheeled else "a grip world (not " + ", ".join(WHEELED_WORLDS) + ")"
+            raise ValueError(f"world: expected {expected} for robot {self.robot!r}, got {self.world!r}")
+        if not wheeled:
+            if self.push.enabled:
+                raise ValueError("push.enabled: expected robot \"wheeled\": box-pushing trials need the push world")
+            return
+        arm_only = {
+            "home": self.home != HomePose(),
+            "objects": self.objects != ObjectOverrides(),
+            "trials.enabled": self.trials.enabled,
+            "take_away_at": self.take_away_at >= 0,
+            "arm": self.arm != ArmDrive(),
+            "lift.enabled": self.lift.enabled,
+        }
+        for name, declared in arm_only.items():
+            if declared:
+                raise ValueError(f"{name}: expected the default for robot \"wheeled\": it only applies to the arm")
 
 
 def _body(message: Any) -> Mapping[str, Any]:
@@ -137,6 +174,11 @@ class SimCore(Core):
         params = params if params is not None else SimParams()
         params.check()
         super().__init__(params, seed)
+        self.rejected: list[str] = []  # commands the robot has no motor for, dropped (most recent last)
+        self._wheeled = params.robot == "wheeled"
+        if self._wheeled:
+            self._init_wheeled(params)
+            return
         self.world = GripWorld(WORLDS_DIR / params.world, params.objects, params.arm)
         lift = params.lift
         self._lift_pose = _lift_pose(self.world.geometry, lift) if lift.enabled else None
@@ -147,7 +189,14 @@ class SimCore(Core):
         self._next_tick = 0
         self._protocol = TrialProtocol(params.trials)
         self._lift = LiftProtocol(lift)
-        self.rejected: list[str] = []  # commands the robot has no motor for, dropped (most recent last)
+
+    def _init_wheeled(self, params: SimParams) -> None:
+        """Chapter 6's world: the wheeled robot and the boxes at their initial configuration."""
+        self.world = PushWorld(WORLDS_DIR / params.world)
+        self._lift_pose = None
+        self._pipeline = SensorPipeline(params.sensors, self.rng, PUSH_GROUPS)
+        self._stuck = StuckSensor()
+        self._next_tick = 0
 
     @property
     def geometry(self) -> dict[str, Any]:
@@ -163,6 +212,8 @@ class SimCore(Core):
         """
         if tick < self._next_tick:
             raise ValueError(f"tick {tick} already simulated (next is {self._next_tick})")
+        if self._wheeled:
+            return self._step_wheeled(tick, inputs)
         while self._next_tick < tick:
             self._begin_tick(self._next_tick)
             self._physics_step()
@@ -193,6 +244,40 @@ class SimCore(Core):
             jitter = self.params.trials.placement_jitter
             self.world.replace_object(float(self.rng.uniform(-jitter, jitter)) if jitter else 0.0)
             self._protocol.next_trial()
+        return {"sensors": [frame], "truth": [truth]}
+
+    def _step_wheeled(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, list[dict[str, Any]]]:
+        """``step`` for the push world: a trial may start, the commands apply, one physics step.
+
+        The frame holds the distance and bump sensors (noise and delay as declared) and the
+        stuck sensor (exact: the pose against the previous frame's); the truth the robot's
+        pose, the boxes' positions and the trial.
+        """
+        push = self.params.push
+        while self._next_tick < tick:
+            if push.starts_at(self._next_tick):
+                self.world.restart()
+            self._physics_step()
+        if push.starts_at(tick):
+            self.world.restart()
+        for message in inputs.get("motor", []):
+            for command in _body(message).get("commands", []):
+                try:
+                    self.world.apply([command])
+                except (KeyError, ValueError) as exc:  # a valid message naming no motor of this robot
+                    self.rejected.append(f"tick {tick}: {exc}")
+        self._physics_step()
+        if tick % self.params.sensing_period != 0:
+            return {}
+        if not self._pipeline.needs_every_tick:
+            self._pipeline.observe(self.world.sensors())
+        frame = self._pipeline.emit()
+        frame["stuck"] = self._stuck.read(self.world.pose())
+        shown = stimuli_at(self.params.stimuli, tick)
+        if shown:
+            frame["stimuli"] = shown
+        truth = self.world.truth()
+        truth["trial"] = push.trial_at(tick)
         return {"sensors": [frame], "truth": [truth]}
 
     def _truth(self) -> dict[str, Any]:

@@ -187,3 +187,40 @@ class LiftProtocol:
     def feedback_on(self, tick: int) -> bool:
         """True from the stop's showing until the trial ends: the frames carry the true hand position."""
         return self.index >= 0 and self.stop <= tick < self.next_start
+
+
+@dataclass(frozen=True)
+class PushTrials:
+    """Chapter 6's box-pushing trials: ``steps`` agent steps of ``step_ticks`` ticks each.
+
+    Trial k starts at tick k x steps x step_ticks (the chapter: 10 trials of 500 steps of 50
+    time units): the robot and the three boxes are put back at their initial configuration,
+    at rest, the wheels' targets at 0; the agent's commands of that tick then apply. What the
+    agent has learnt is its own to keep. Trial 0 is the run's start (the world starts there).
+    """
+
+    enabled: bool = False  # true: the experimenter restarts the push world every steps x step_ticks ticks
+    steps: int = 500  # agent steps per trial
+    step_ticks: int = 50  # ticks per agent step
+
+    def check(self) -> None:
+        """Reject schedules that would not run, naming the field."""
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"enabled: expected true or false, got {self.enabled!r}")
+        for name in ("steps", "step_ticks"):
+            value = getattr(self, name)
+            if not (_is_int(value) and value >= 1):
+                raise ValueError(f"{name}: expected an integer >= 1, got {value!r}")
+
+    @property
+    def ticks(self) -> int:
+        """Ticks per trial."""
+        return self.steps * self.step_ticks
+
+    def trial_at(self, tick: int) -> int:
+        """The trial tick ``tick`` belongs to (0 when not enabled: one long trial)."""
+        return tick // self.ticks if self.enabled else 0
+
+    def starts_at(self, tick: int) -> bool:
+        """True when a new trial (not the first) starts at ``tick``: the world is put back."""
+        return self.enabled and tick > 0 and tick % self.ticks == 0

@@ -20,10 +20,16 @@ import numpy as np
 
 #: Sensor groups, the top-level keys of ``GripWorld.sensors()``.
 GROUPS: tuple[str, ...] = ("joints", "aperture", "wrist_force", "touch", "beam", "ir", "vision")
+#: The wheeled robot's groups, the top-level keys of ``PushWorld.sensors()`` (chapter 6).
+PUSH_GROUPS: tuple[str, ...] = ("distance", "bump")
+#: Every group a world may report.
+ALL_GROUPS: tuple[str, ...] = GROUPS + PUSH_GROUPS
 #: Groups whose readings cannot be negative (noise is clipped at 0).
-NON_NEGATIVE: frozenset[str] = frozenset({"aperture", "touch", "beam", "ir", "vision"})
+NON_NEGATIVE: frozenset[str] = frozenset({"aperture", "touch", "beam", "ir", "vision", "distance"})
 #: Groups where -1 means "nothing in range" and is passed through untouched.
-RANGE_GROUPS: frozenset[str] = frozenset({"beam", "ir"})
+RANGE_GROUPS: frozenset[str] = frozenset({"beam", "ir", "distance"})
+#: Switches (0 or 1): they may be delayed but not made noisy.
+SWITCHES: frozenset[str] = frozenset({"bump"})
 
 
 @dataclass(frozen=True)
@@ -61,24 +67,29 @@ class SensorSuite:
     beam: SensorSpec = SensorSpec()  # beam across the gripper, m
     ir: SensorSpec = SensorSpec()  # IR beams ahead, m
     vision: SensorSpec = SensorSpec()  # object size and distance, m
+    distance: SensorSpec = SensorSpec()  # the wheeled robot's distance sensors, m
+    bump: SensorSpec = SensorSpec()  # the wheeled robot's bump sensor (0/1): delay only
 
     def spec(self, group: str) -> SensorSpec:
         """The spec of ``group`` (KeyError for an unknown group)."""
-        if group not in GROUPS:
-            raise KeyError(f"unknown sensor group {group!r}; known: {list(GROUPS)}")
+        if group not in ALL_GROUPS:
+            raise KeyError(f"unknown sensor group {group!r}; known: {list(ALL_GROUPS)}")
         return getattr(self, group)
 
     def check(self) -> None:
         """Check every group's spec, naming the group."""
-        for group in GROUPS:
+        for group in ALL_GROUPS:
             try:
                 self.spec(group).check()
+                if group in SWITCHES and self.spec(group).noise_std != 0.0:
+                    raise ValueError(f"noise_std: expected 0 for a switch (0 or 1), got {self.spec(group).noise_std!r}")
             except ValueError as exc:
                 raise ValueError(f"{group}.{exc}") from None
 
-    def max_delay(self) -> int:
-        """Largest delay of any group: how much history must be kept."""
-        return max(getattr(self, f.name).delay_ticks for f in fields(self))
+    def max_delay(self, groups: tuple[str, ...] | None = None) -> int:
+        """Largest delay of any group (of ``groups``, default all): how much history must be kept."""
+        names = groups if groups is not None else tuple(f.name for f in fields(self))
+        return max(self.spec(g).delay_ticks for g in names)
 
 
 def _copy(value: Any) -> Any:
@@ -105,15 +116,16 @@ class SensorPipeline:
     ``emit`` when a sensor frame is due.
     """
 
-    def __init__(self, suite: SensorSuite, rng: np.random.Generator) -> None:
-        """Keep one ring buffer of ``delay_ticks + 1`` readings per group."""
+    def __init__(self, suite: SensorSuite, rng: np.random.Generator, groups: tuple[str, ...] = GROUPS) -> None:
+        """Keep one ring buffer of ``delay_ticks + 1`` readings per group of the world's ``groups``."""
         suite.check()
         self.suite = suite
         self._rng = rng
-        self._buffers = {g: deque(maxlen=suite.spec(g).delay_ticks + 1) for g in GROUPS}
+        self._buffers = {g: deque(maxlen=suite.spec(g).delay_ticks + 1) for g in groups}
         # The suite is frozen: what it asks for is fixed from here on.
-        self._needs_every_tick = suite.max_delay() > 0
-        self._noise = tuple((g, self._buffers[g], suite.spec(g).noise_std) for g in GROUPS)
+        self._needs_every_tick = suite.max_delay(groups) > 0
+        self._noise = tuple((g, self._buffers[g], suite.spec(g).noise_std) for g in groups)
+        self._first = groups[0]
 
     @property
     def needs_every_tick(self) -> bool:
@@ -138,7 +150,7 @@ class SensorPipeline:
         The frame shares nothing mutable with the buffers: exact groups are
         copied, noisy ones are built anew by adding the noise.
         """
-        if not self._buffers[GROUPS[0]]:
+        if not self._buffers[self._first]:
             raise RuntimeError("emit() before any observe()")
         frame: dict[str, Any] = {}
         for g, buffer, std in self._noise:

@@ -14,6 +14,12 @@ configurations:
   targets by the kinematics of Eq. 1-9 (``kinematics.py``) from the SMS's own pose estimate
   (started from the sensed joints), its hand line's commands into a gripper target;
 - *update* re-binds the aperture during execution;
+- *sensorimotor learning* (ch. 6, ``learning.py``): a network's learning FSMs choose their
+  commands by learned rewards, and the arrival of a conscious broadcast (``broadcast``) cues
+  their reward updates (Eq. 20-22); what they choose and learn goes out on ``learning``, only
+  for plans that have learning FSMs;
+- a line a network declares with its own commands (e.g. ``wheels``) sends each command's
+  motor map as motor commands; such a plan needs no arm estimate;
 - the plan's own check points (the network's ``[expectation]`` table) mark it finished once
   it is back home (``final``), which ``restart`` reads; the agent's awareness of execution is
   not the SMS's: the expectation codelet that action selection makes with the behavior
@@ -38,6 +44,7 @@ from services.runtime import Core, Inputs, ModuleParams, Outputs
 
 from .estimation import EstimationParams, Estimator, eta, load_motion
 from .kinematics import MOVES, STEP, Arm, Pose, move
+from .learning import Learner, LearningParams
 from .memory import SensoryMotorMemory
 from .specification import SpecificationParams, Specified, UpdateParams, specify, update
 from .subsumption import MotorPlan, Network, NetworkError, StepResult, Vocabulary, parse_network
@@ -76,6 +83,7 @@ class SmsParams(ModuleParams):
     velocity_gains: tuple[float, float, float] = (5.0, 4.0, 2.0)  # N m s/rad, velocity servos (as the world)
     believed_load: float = 0.0  # kg, the mass the internal model believes the hand carries (ch. 5: 0.2)
     estimation: EstimationParams = EstimationParams()  # the estimation process (ch. 5); "none" by default
+    learning: LearningParams = LearningParams()  # ch. 6's condition for networks with learning FSMs (grip, lift: none)
 
     def check(self) -> None:
         """Reject declarations that cannot move the arm."""
@@ -94,7 +102,7 @@ class SmsParams(ModuleParams):
             raise ValueError(f"velocity_gains: expected three positive gains, got {self.velocity_gains!r}")
         if not (math.isfinite(self.believed_load) and self.believed_load >= 0):
             raise ValueError(f"believed_load: expected a mass >= 0 kg, got {self.believed_load!r}")
-        for name in ("specification", "update", "estimation"):
+        for name in ("specification", "update", "estimation", "learning"):
             try:
                 getattr(self, name).check()
             except ValueError as exc:
@@ -138,6 +146,7 @@ class SmsCore(Core):
         self.home: Pose = tuple(params.home)  # type: ignore[assignment]
         self.memory = SensoryMotorMemory(":memory:" if store_dir is None else Path(store_dir) / params.memory)
         self.networks: dict[str, Network] = {}
+        self.learner = Learner(params.learning, self.memory, self.rng)
         for name in params.networks:
             path = Path(name) if Path(name).is_absolute() else NETWORKS / name
             try:
@@ -170,7 +179,8 @@ class SmsCore(Core):
                 self._estimate(r, self._sensed())
         for message in inputs.get("behavior", []):
             self._select(message.body)
-        outputs = self._online_control()
+        cued = bool(inputs.get("broadcast"))  # a conscious broadcast arrived: it cues the reward updates
+        outputs = self._online_control(cued)
         reports = [r.report for r in self.plans.values() if r.report is not None]
         for r in self.plans.values():
             r.report = None
@@ -201,7 +211,7 @@ class SmsCore(Core):
             behavior.get("bindings") or {},
             self.rng,
         )
-        plan = MotorPlan(network)
+        plan = MotorPlan(network, chooser=self.learner.chooser(template) if network.learning else None)
         plan.bind({k: v for k, v in specified.values.items() if k in network.values})  # what this template takes
         bound = {k: v for k, v in (behavior.get("bindings") or {}).items() if k in network.values}
         plan.bind({k: float(v) for k, v in bound.items() if isinstance(v, (int, float))})
@@ -299,8 +309,13 @@ class SmsCore(Core):
         }
 
     # ----- online control --------------------------------------------------------------------
-    def _online_control(self) -> Outputs:
-        """One online-control step of every running plan on the latest dorsal data."""
+    def _online_control(self, cued: bool = False) -> Outputs:
+        """One online-control step of every running plan on the latest dorsal data.
+
+        `cued`: a conscious broadcast arrived since the last step; each learning FSM whose
+        choice got out before this step is credited with the step's data (its state y and
+        reward r now), and its Q updated (ch. 6).
+        """
         running = [r for r in self.plans.values() if not r.stopped]
         if not running:
             return self._halt()
@@ -309,12 +324,14 @@ class SmsCore(Core):
         outputs: Outputs = {}
         commands: list[dict[str, Any]] = []
         taken: dict[str, str] = {}  # line -> the module whose command got out on it
+        learning: list[dict[str, Any]] = []
         for r in running:
-            if r.estimator is None:
+            arm = "arm" in r.plan.network.lines  # only the arm's moves need the estimated joints
+            if arm and r.estimator is None:
                 self._estimate(r, self._sensed())
-            elif r.last_tick != self.tick:  # no new frame this step: the internal model alone
+            elif arm and r.last_tick != self.tick:  # no new frame this step: the internal model alone
                 self._estimate(r, None)
-            if r.estimator is None:
+            if arm and r.estimator is None:
                 continue
             if r.gripper is None:
                 r.gripper = float(self.dorsal.get("aperture", 0.0))
@@ -322,8 +339,11 @@ class SmsCore(Core):
                 p = self.params
                 updated = update(p.update, p.specification, self.dorsal, self.width_tick, self.tick, r.plan.steps)
                 r.plan.bind({k: v for k, v in updated.items() if k in r.plan.network.values})
+            credited = dict(r.plan.pending) if cued else {}  # the choices that got out before this step
             result = r.plan.step(self._inputs())
             r.last = result
+            if r.plan.network.learning:
+                learning.append(self._learn(r, credited, cued))
             for line, emission in result.out.items():
                 if emission is None or line in taken:
                     continue
@@ -333,13 +353,40 @@ class SmsCore(Core):
                 elif line == "hand":
                     r.gripper = self._gripper(emission.verb, emission.args, r.gripper)
                     commands.append({"motor": "gripper", "value": r.gripper})
+                elif line in r.plan.network.commands:  # a declared line: the command's motor map
+                    motors = r.plan.network.commands[line][emission.verb]
+                    commands += [{"motor": motor, "value": value} for motor, value in motors.items()]
             r.finished = r.finished or "final" in result.found
             r.loaded = r.plan.memory.get("carried", 0.0) > 0.0
         if commands:
             plan = ",".join(r.template for r in running)
             module = taken.get("arm") or next(iter(taken.values()))  # the arm's module, else the hand's
             outputs["motor"] = [{"commands": commands, "plan": plan, "module": module, "modules": taken}]
+        if learning:
+            outputs["learning"] = learning
         return outputs
+
+    def _learn(self, running: RunningPlan, credited: dict[str, Any], cued: bool) -> dict[str, Any]:
+        """The reward updates a broadcast cued (one per FSM with a credited choice) and this step's choices."""
+        plan = running.plan
+        updates = []
+        for fsm, choice in credited.items():
+            updates.append(self.learner.update(running.template, plan, fsm, choice))
+            if plan.pending.get(fsm) is choice:  # credited; a new choice that got out this step waits
+                del plan.pending[fsm]
+        p = self.params.learning
+        choices = [
+            {"fsm": c.module, "state": c.state, "command": c.command, "explored": c.explored, "out": c.out}
+            for c in plan.chosen.values()
+        ]
+        return {
+            "plan": running.template,
+            "mode": p.mode,
+            "beta": p.beta if isinstance(p.beta, str) else float(p.beta),
+            "cued": cued,
+            "choices": choices,
+            "updates": updates,
+        }
 
     def _move(self, running: RunningPlan, verb: str) -> list[dict[str, Any]]:
         """Motor command generation from the estimate: one named move (Eq. 1-9) as joint commands."""

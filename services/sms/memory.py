@@ -3,6 +3,10 @@
 It holds the motor plan templates (the network files' text, by template name, with a
 version that grows each time a template changes) and the memory of errors of chapter 5
 (n errors, s switches of their sign and the current error type, by template: lines 1196-1199).
+For chapter 6's sensorimotor learning it holds the rewards databases (Q(x, m) by template,
+learning FSM, state and command) and each FSM's memory of reward errors, kept in the same
+``errors`` table under the name ``"<template>/<fsm>"``: they persist across plans (the trials
+of a condition) and across restarts.
 
 The store is SQLite in WAL mode with full synchronous commits: every write is one
 transaction, so a process killed at any moment leaves the last committed state, and
@@ -31,7 +35,20 @@ CREATE TABLE IF NOT EXISTS errors (
     s INTEGER NOT NULL,
     type INTEGER NOT NULL
 );
+CREATE TABLE IF NOT EXISTS rewards (
+    template TEXT NOT NULL,
+    fsm TEXT NOT NULL,
+    state TEXT NOT NULL,
+    command TEXT NOT NULL,
+    q REAL NOT NULL,
+    PRIMARY KEY (template, fsm, state, command)
+);
 """
+
+
+def errors_name(template: str, fsm: str) -> str:
+    """The name a learning FSM's memory of reward errors is kept under in the ``errors`` table."""
+    return f"{template}/{fsm}"
 
 
 @dataclass(frozen=True)
@@ -119,6 +136,43 @@ class SensoryMotorMemory:
         with self._transaction():
             self.db.execute("DELETE FROM errors WHERE name = ?", (name,))
 
+    # ----- the rewards databases (ch. 6) ----------------------------------------------------
+    def rewards(self, template: str, fsm: str) -> dict[tuple[str, str], float]:
+        """A learning FSM's rewards: (state, command) -> Q (the pairs never updated are absent)."""
+        rows = self.db.execute(
+            "SELECT state, command, q FROM rewards WHERE template = ? AND fsm = ? ORDER BY state, command",
+            (template, fsm),
+        ).fetchall()
+        return {(r[0], r[1]): float(r[2]) for r in rows}
+
+    def learn(self, template: str, fsm: str, state: str, command: str, q: float, error: float) -> ErrorMemory:
+        """One reward update, atomically: Q(state, command) = `q`, and `error` into the FSM's memory of errors."""
+        name = errors_name(template, fsm)
+        with self._transaction():
+            self.db.execute(
+                "INSERT OR REPLACE INTO rewards (template, fsm, state, command, q) VALUES (?, ?, ?, ?, ?)",
+                (template, fsm, state, command, float(q)),
+            )
+            row = self.db.execute("SELECT n, s, type FROM errors WHERE name = ?", (name,)).fetchone()
+            before = ErrorMemory() if row is None else ErrorMemory(int(row[0]), int(row[1]), int(row[2]))
+            after = before.after(error)
+            if after != before:
+                self.db.execute(
+                    "INSERT OR REPLACE INTO errors (name, n, s, type) VALUES (?, ?, ?, ?)",
+                    (name, after.n, after.s, after.type),
+                )
+            return after
+
+    def forget_rewards(self, template: str, fsm: str | None = None) -> None:
+        """Empty a template's rewards and memories of reward errors (one FSM's, or all its FSMs')."""
+        with self._transaction():
+            if fsm is None:
+                self.db.execute("DELETE FROM rewards WHERE template = ?", (template,))
+                self.db.execute("DELETE FROM errors WHERE name LIKE ? ESCAPE '\\'", (_like(template) + "/%",))
+            else:
+                self.db.execute("DELETE FROM rewards WHERE template = ? AND fsm = ?", (template, fsm))
+                self.db.execute("DELETE FROM errors WHERE name = ?", (errors_name(template, fsm),))
+
     # ----- housekeeping ----------------------------------------------------------------
     def check(self) -> str:
         """SQLite's integrity check ("ok" when the file is sound)."""
@@ -144,3 +198,8 @@ class _Transaction:
 
     def __exit__(self, kind: Any, *_: Any) -> None:
         self.db.execute("ROLLBACK" if kind else "COMMIT")
+
+
+def _like(text: str) -> str:
+    """`text` as a literal LIKE pattern (escape character a backslash)."""
+    return text.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")

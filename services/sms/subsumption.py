@@ -5,6 +5,10 @@ A network file (TOML, see ``networks/grip.toml``) declares a motor plan template
 - ``lines``: the output lines, one per actuator group (Fig. 11: the arm line and the hand
   line are separate); the embedding SMS says which commands each line takes (its
   *vocabulary*, e.g. the arm's named moves, the hand's ``open(x)``, ``close``, ``hold``);
+  or a table of lines, where a line may declare its own commands and what each sends to the
+  motors (``[lines.wheels.commands] forward = { left_wheel = 4.0, right_wheel = 4.0 }``:
+  commands without arguments; motor command generation sends the map), and a line with no
+  ``commands`` is one of the SMS's own (``[lines.arm]``);
 - ``inputs``: the dorsal values the network reads, each with the value it takes while the
   stream has none;
 - ``values``: the command values the specification and update processes bind (an MPT's
@@ -39,12 +43,19 @@ order; a ``to`` enters that state, resetting ``steps_in_state``, even when it is
 state); then the command of the state the module is now in is its output. Built-in names:
 ``steps_in_state`` (steps the module has been in its state before this one) and ``steps``
 (steps of the plan before this one).
+
+A learning FSM's state features are evaluated every step (after its transitions), so the
+plan knows each FSM's state x (``observed``) whether or not it is choosing; its choice is
+*credited* (``pending``) only when its command got out on the line: the reward is about the
+agent's movement ("during forward movement"), which a suppressed choice did not make. The
+reward expression reads, besides the module's names, ``did_<command>`` (1 if the credited
+choice was that command, else 0), and is evaluated on the module's data of the latest step.
 """
 
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -88,11 +99,44 @@ class Transition:
 
 @dataclass(frozen=True)
 class State:
-    """One state of a module: its command (None: the module's output is empty) and transitions."""
+    """One state of a module: its command (None: the module's output is empty) and transitions.
+
+    ``learn``: the state chooses its command among the module's learned commands instead.
+    """
 
     name: str
     command: CommandSpec | None
     transitions: tuple[Transition, ...]
+    learn: bool = False
+
+
+@dataclass(frozen=True)
+class LearnSpec:
+    """A learning FSM's declaration (ch. 6, Mahadevan & Connell 1992): ``[modules.<m>.learn]``.
+
+    ``commands``: what it chooses among (commands of its line, distinct verbs); ``features``
+    (``state``): expressions whose values, rounded to integers, form the FSM's state x (so 0/1
+    features, or a few levels such as ``clamp(d / 0.1, 0, 3)``); ``reward``: the immediate
+    reward, reading ``did_<verb>``; ``exploration``: the share of random choices (0.1);
+    ``handcoded``: the hand-coded condition's choices, the first rule whose ``when`` holds
+    choosing at random among its ``choose`` (indices into ``commands``), else any command.
+    """
+
+    commands: tuple[CommandSpec, ...]
+    features: tuple[Expression, ...]
+    reward: Expression
+    exploration: float = 0.1
+    handcoded: tuple[tuple[Expression, tuple[int, ...]], ...] = ()
+
+    @property
+    def verbs(self) -> tuple[str, ...]:
+        """The commands' names (their verbs)."""
+        return tuple(c.verb for c in self.commands)
+
+    def key(self, env: Mapping[str, float]) -> str:
+        """The state x on `env`: the rounded features joined by commas (a non-finite value counts as 0)."""
+        values = (f(env) for f in self.features)
+        return ",".join(str(int(round(v)) if v == v and abs(v) != float("inf") else 0) for v in values)
 
 
 @dataclass(frozen=True)
@@ -106,6 +150,7 @@ class ModuleSpec:
     vars: Mapping[str, float]
     track: tuple[tuple[str, Expression], ...]
     doc: str = ""
+    learn: LearnSpec | None = None  # a learning FSM's declaration
 
 
 @dataclass(frozen=True)
@@ -170,6 +215,13 @@ class Network:
     expectation: CodeletSpec | None
     order: tuple[str, ...] = ()  # nodes in an order where every input is resolved before its node
     feeds: Mapping[str, str] = field(default_factory=dict)  # target -> source
+    # a declared line -> its commands -> what each sends to the motors (motor -> value)
+    commands: Mapping[str, Mapping[str, Mapping[str, float]]] = field(default_factory=dict)
+
+    @property
+    def learning(self) -> tuple[str, ...]:
+        """The learning FSMs (modules that declare ``learn``)."""
+        return tuple(m for m, spec in self.modules.items() if spec.learn is not None)
 
     def level_of(self, name: str) -> int:
         """Index (0 = lowest priority) of the level holding a module or node."""
@@ -312,10 +364,8 @@ def parse_network(text: str, source: str, vocabulary: Vocabulary) -> Network:
     r = _Reader(source)
     r.keys(data, "", _TOP, ("name", "lines", "modules", "wires", "levels"))
     name = r.string(data["name"], "name")
-    lines = r.strings(data["lines"], "lines")
-    for i, line in enumerate(lines):
-        if line not in vocabulary:
-            raise r.fail(f"lines[{i}]", f"unknown line {line!r}; this SMS drives {', '.join(vocabulary)}")
+    lines, commands = _lines(r, data["lines"], vocabulary)
+    vocabulary = {**vocabulary, **{line: dict.fromkeys(table, 0) for line, table in commands.items()}}
     inputs = r.numbers(data.get("inputs", {}), "inputs")
     values = r.numbers(data.get("values", {}), "values")
     taken: dict[str, str] = {}
@@ -383,9 +433,54 @@ def parse_network(text: str, source: str, vocabulary: Vocabulary) -> Network:
         expectation=expectation,
         order=order,
         feeds=feeds,
+        commands=commands,
     )
     _check_priorities(r, network)
     return network
+
+
+def _lines(r: _Reader, raw: Any, vocabulary: Vocabulary) -> tuple[tuple[str, ...], dict]:
+    """The lines (an array of the SMS's lines, or a table that may declare lines' commands) and the declared ones."""
+    if isinstance(raw, list):
+        lines = r.strings(raw, "lines")
+        for i, line in enumerate(lines):
+            if line not in vocabulary:
+                raise r.fail(
+                    f"lines[{i}]",
+                    f"unknown line {line!r}; this SMS drives {', '.join(vocabulary)} (or declare its commands)",
+                )
+        return lines, {}
+    table = r.table(raw, "lines")
+    if not table:
+        raise r.fail("lines", "expected at least one line")
+    commands: dict[str, dict[str, dict[str, float]]] = {}
+    for line, spec in table.items():
+        where = f"lines.{line}"
+        body = r.table(spec, where)
+        r.keys(body, where, ("commands", "doc"))
+        if "commands" not in body:
+            if line not in vocabulary:
+                drives = ", ".join(vocabulary)
+                raise r.fail(where, f"unknown line {line!r}; this SMS drives {drives} (or declare its commands)")
+            continue
+        if line in vocabulary:
+            raise r.fail(f"{where}.commands", f"the SMS drives line {line!r} itself; name a declared line otherwise")
+        declared = r.table(body["commands"], f"{where}.commands")
+        if not declared:
+            raise r.fail(f"{where}.commands", "expected at least one command")
+        commands[line] = {}
+        for verb, motors in declared.items():
+            at = f"{where}.commands.{verb}"
+            if not verb.isidentifier() or verb in ("and", "or", "not", "true", "false"):
+                raise r.fail(at, f"expected a command name (letters, digits, _), got {verb!r}")
+            values = r.numbers(motors, at)
+            if not values:
+                raise r.fail(at, "expected at least one motor = value")
+            for motor, value in values.items():
+                if value != value or abs(value) == float("inf"):
+                    raise r.fail(f"{at}.{motor}", f"expected a finite number, got {value!r}")
+            commands[line][verb] = values
+    return tuple(table), commands
 
 
 def _module(
@@ -393,7 +488,7 @@ def _module(
 ) -> ModuleSpec:
     where = f"modules.{name}"
     table = r.table(spec, where)
-    r.keys(table, where, ("line", "initial", "vars", "track", "states", "doc"), ("line", "initial", "states"))
+    r.keys(table, where, ("line", "initial", "vars", "track", "states", "learn", "doc"), ("line", "initial", "states"))
     line = r.string(table["line"], f"{where}.line")
     if line not in lines:
         raise r.fail(f"{where}.line", f"expected one of the network's lines ({', '.join(lines)}), got {line!r}")
@@ -409,14 +504,24 @@ def _module(
     initial = r.string(table["initial"], f"{where}.initial")
     if initial not in states_table:
         raise r.fail(f"{where}.initial", f"no state {initial!r}; states: {', '.join(states_table)}")
+    learn = None
+    if "learn" in table:
+        learn = _learn(r, table["learn"], f"{where}.learn", vocabulary[line], local, taken)
     states = {}
     for s, state_spec in states_table.items():
         sw = f"{where}.states.{s}"
         st = r.table(state_spec, sw)
-        r.keys(st, sw, ("command", "transitions", "doc"))
+        r.keys(st, sw, ("command", "learn", "transitions", "doc"))
         command = None
         if "command" in st:
             command = r.command(st["command"], f"{sw}.command", vocabulary[line], local)
+        learns = st.get("learn", False)
+        if not isinstance(learns, bool):
+            raise r.fail(f"{sw}.learn", f"expected true or false, got {learns!r}")
+        if learns and command is not None:
+            raise r.fail(sw, "a state either has a fixed command or learns (learn = true), not both")
+        if learns and learn is None:
+            raise r.fail(f"{sw}.learn", f"module {name} declares no [{where}.learn] to choose by")
         transitions = []
         raw = st.get("transitions", [])
         if not isinstance(raw, list):
@@ -435,9 +540,54 @@ def _module(
             if to is None and not sets:
                 raise r.fail(tw, "a transition needs a 'to' state or a 'set' of variables")
             transitions.append(Transition(when, to, sets))
-        states[s] = State(s, command, tuple(transitions))
+        states[s] = State(s, command, tuple(transitions), learns)
+    if learn is not None and not any(st.learn for st in states.values()):
+        raise r.fail(f"{where}.learn", "no state of this module learns (mark one with learn = true)")
     doc = table.get("doc", "")
-    return ModuleSpec(name, line, initial, states, variables, track, doc if isinstance(doc, str) else "")
+    return ModuleSpec(name, line, initial, states, variables, track, doc if isinstance(doc, str) else "", learn)
+
+
+def _learn(r: _Reader, spec: Any, where: str, verbs: Mapping[str, int], local: set[str], taken: dict) -> LearnSpec:
+    """A learning FSM's ``learn`` table: commands, state features, reward, exploration, hand-coded choices."""
+    table = r.table(spec, where)
+    allowed = ("commands", "state", "reward", "exploration", "handcoded", "doc")
+    r.keys(table, where, allowed, ("commands", "state", "reward"))
+    raw = table["commands"]
+    if not isinstance(raw, list) or not raw:
+        raise r.fail(f"{where}.commands", f"expected a non-empty array of commands, got {raw!r}")
+    commands = tuple(r.command(c, f"{where}.commands[{i}]", verbs, local) for i, c in enumerate(raw))
+    names = [c.verb for c in commands]
+    for i, verb in enumerate(names):
+        if names.index(verb) != i:
+            raise r.fail(f"{where}.commands[{i}]", f"{verb!r} is listed twice; the commands must be distinct verbs")
+    features_raw = table["state"]
+    if not isinstance(features_raw, list) or not features_raw:
+        raise r.fail(f"{where}.state", f"expected a non-empty array of expressions, got {features_raw!r}")
+    features = tuple(r.expression(f, f"{where}.state[{i}]", local) for i, f in enumerate(features_raw))
+    did = {f"did_{verb}" for verb in names}
+    for n in sorted(did & local):
+        raise r.fail(f"{where}.reward", f"the built-in {n!r} is already a name ({taken.get(n, 'a module variable')})")
+    reward = r.expression(table["reward"], f"{where}.reward", local | did)
+    exploration = r.number(table.get("exploration", 0.1), f"{where}.exploration")
+    if not 0.0 <= exploration <= 1.0:
+        raise r.fail(f"{where}.exploration", f"expected a share in [0, 1], got {exploration!r}")
+    rules = []
+    raw_rules = table.get("handcoded", [])
+    if not isinstance(raw_rules, list):
+        raise r.fail(f"{where}.handcoded", f"expected an array of {{when, choose}} tables, got {raw_rules!r}")
+    for i, rule in enumerate(raw_rules):
+        rw = f"{where}.handcoded[{i}]"
+        rt = r.table(rule, rw)
+        r.keys(rt, rw, ("when", "choose"), ("when", "choose"))
+        when = r.expression(rt["when"], f"{rw}.when", local)
+        chosen = r.strings(rt["choose"], f"{rw}.choose")
+        if not chosen:
+            raise r.fail(f"{rw}.choose", "expected at least one command")
+        for j, c in enumerate(chosen):
+            if c not in names:
+                raise r.fail(f"{rw}.choose[{j}]", f"{c!r} is not one of the learned commands ({', '.join(names)})")
+        rules.append((when, tuple(names.index(c) for c in chosen)))
+    return LearnSpec(commands, features, reward, exploration, tuple(rules))
 
 
 def _codelet(r: _Reader, spec: Any, known: set[str], taken: dict) -> CodeletSpec:
@@ -603,6 +753,25 @@ class Emission:
 
 
 @dataclass
+class Choice:
+    """A learning FSM's choice at one step: in state x (``state``) it chose ``command``.
+
+    ``explored``: a random (exploratory) choice rather than a greedy one; ``out``: its command
+    got out on the line (only such choices are credited by the reward update).
+    """
+
+    module: str
+    state: str
+    command: str
+    explored: bool = False
+    out: bool = False
+
+
+#: A learning FSM's chooser: (module, its LearnSpec, state x, its data) -> (command index, explored).
+Chooser = Callable[[str, LearnSpec, str, Mapping[str, float]], tuple[int, bool]]
+
+
+@dataclass
 class ModuleState:
     """A module's short-term state inside a running motor plan."""
 
@@ -628,8 +797,16 @@ class MotorPlan:
     set command values; ``step`` is one online-control step on the latest dorsal data.
     """
 
-    def __init__(self, network: Network, values: Mapping[str, float] | None = None) -> None:
+    def __init__(
+        self, network: Network, values: Mapping[str, float] | None = None, chooser: Chooser | None = None
+    ) -> None:
+        """`chooser`: how learning FSMs choose (the SMS's learned rewards); needed when the network has them."""
         self.network = network
+        self.chooser = chooser
+        self.observed: dict[str, str] = {}  # learning FSM -> its state x at the latest step
+        self.data: dict[str, dict[str, float]] = {}  # learning FSM -> its data (env and vars) at the latest step
+        self.chosen: dict[str, Choice] = {}  # learning FSM -> its choice at the latest step (if it chose)
+        self.pending: dict[str, Choice] = {}  # learning FSM -> its latest choice that got out, not yet credited
         self.values: dict[str, float] = dict(network.values)
         if values:
             self.bind(values)
@@ -669,6 +846,7 @@ class MotorPlan:
     def step(self, dorsal: Mapping[str, Any]) -> StepResult:
         """Run every module once, resolve the wires and nodes, check the expectation."""
         env = self.environment(dorsal)
+        self.chosen = {}
         emissions = {name: self._run_module(name, env) for name in self.network.modules}
         outputs: dict[str, Emission | None] = dict(emissions)
         feeds = self.network.feeds
@@ -679,6 +857,11 @@ class MotorPlan:
             else:
                 outputs[n] = None if higher is not None else lower
         out = {line: outputs[feeds[f"out.{line}"]] for line in self.network.lines}
+        for name, choice in self.chosen.items():
+            emission = emissions[name]
+            if emission is not None and out.get(emission.line) is emission:
+                choice.out = True
+                self.pending[name] = choice
         found = self._check(env)
         self.steps += 1
         return StepResult(out, emissions, env, found)
@@ -702,10 +885,30 @@ class MotorPlan:
                     local["steps_in_state"] = 0.0
                 break
         ms.steps_in_state += 1
-        command = spec.states[ms.state].command
+        state = spec.states[ms.state]
+        command = state.command
+        if spec.learn is not None:
+            key = spec.learn.key(local)
+            self.observed[name] = key
+            self.data[name] = local
+            if state.learn:
+                if self.chooser is None:
+                    raise RuntimeError(f"{self.network.source}: module {name} learns; the plan needs a chooser")
+                index, explored = self.chooser(name, spec.learn, key, local)
+                command = spec.learn.commands[index]
+                self.chosen[name] = Choice(name, key, command.verb, explored)
         if command is None:
             return None
         return Emission(name, spec.line, command.verb, tuple(a(local) for a in command.args))
+
+    def reward(self, module: str, choice: Choice) -> float:
+        """A learning FSM's immediate reward for `choice` on its data of the latest step (``did_<verb>``)."""
+        spec = self.network.modules[module].learn
+        assert spec is not None
+        local = dict(self.data.get(module, {}))
+        for verb in spec.verbs:
+            local[f"did_{verb}"] = 1.0 if verb == choice.command else 0.0
+        return spec.reward(local)
 
     def _check(self, env: dict[str, float]) -> tuple[str, ...]:
         codelet = self.network.expectation

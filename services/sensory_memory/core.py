@@ -227,9 +227,12 @@ def dorsal_values(frame: dict[str, Any]) -> dict[str, float]:
         out["wrist_force"] = _magnitude(force)
         for axis, value in zip(("wrist_fx", "wrist_fy", "wrist_fz"), force, strict=False):
             out[axis] = _number(value)
-    for group in ("touch", "ir"):
+    for group in ("touch", "ir", "distance"):
         for name, value in (frame.get(group) or {}).items():
             out[f"{group}_{name}"] = _number(value)
+    for name in ("bump", "stuck"):  # the push robot's switches (chapter 6)
+        if name in frame:
+            out[name] = _number(frame.get(name))
     out["beam"] = _number(frame.get("beam"))
     vision = frame_view(frame).get("vision")
     nearest = vision.get("nearest") if isinstance(vision, dict) else None

@@ -406,15 +406,27 @@ class SmsCore(Core):
         return [{"motor": f"joint{i + 1}", "value": float(a)} for i, a in enumerate(target)]
 
     def _halt(self) -> Outputs:
-        """Velocity drive: a stopped plan's arm is sent zero speeds once (position servos keep their targets)."""
+        """A stopped plan's motors are sent 0 once: in velocity drive the arm's joints (position servos keep
+        their targets), and every motor of the lines the network declares (e.g. the wheels' speeds)."""
         halting = [r for r in self.plans.values() if r.stopped and r.halted is False]
-        if not halting or self.params.drive != "velocity":
+        arm = halting if self.params.drive == "velocity" else []
+        declared = [r for r in halting if r.plan.network.commands]
+        if not arm and not declared:
             return {}
-        for r in halting:
+        commands: list[dict[str, Any]] = []
+        modules: dict[str, str] = {}
+        if arm:
+            commands += [{"motor": f"joint{i + 1}", "value": 0.0} for i in range(3)]
+            modules["arm"] = "stop"
+        for r in [*arm, *declared]:
             r.halted = True
-        commands = [{"motor": f"joint{i + 1}", "value": 0.0} for i in range(3)]
-        body = {"commands": commands, "plan": halting[0].template, "module": "stop", "modules": {"arm": "stop"}}
-        return {"motor": [body]}
+        for r in declared:
+            for line, table in r.plan.network.commands.items():
+                motors = dict.fromkeys(motor for command in table.values() for motor in command)
+                commands += [{"motor": motor, "value": 0.0} for motor in motors]
+                modules[line] = "stop"
+        plan = (arm or declared)[0].template
+        return {"motor": [{"commands": commands, "plan": plan, "module": "stop", "modules": modules}]}
 
     def _gripper(self, verb: str, args: tuple[float, ...], last: float) -> float:
         if verb == "open":

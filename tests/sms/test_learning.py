@@ -447,3 +447,20 @@ def test_the_conditions_are_configurations(tmp_path):
     assert build(SmsParams, {"learning": {"beta": 1}}, tmp_path / "m.toml", "sms").learning.beta == 1.0
     with pytest.raises(DeclarationError, match=r"sms\.learning\.beta"):
         build(SmsParams, {"learning": {"beta": "fast"}}, tmp_path / "m.toml", "sms")
+
+
+def test_a_stop_sends_zero_to_the_declared_lines_motors_once():
+    sms = SmsCore(SmsParams(templates={"push": "push"}, stop_actions=["stop"], networks=["push.toml"]), 7)
+    driver = started(sms)
+    driver.step()
+    stop = sms.step(driver.tick, {"behavior": [msg({"action": "stop"})]})
+    assert stop["motor"] == [
+        {
+            "commands": [{"motor": "left_wheel", "value": 0.0}, {"motor": "right_wheel", "value": 0.0}],
+            "plan": "push",
+            "module": "stop",
+            "modules": {"wheels": "stop"},
+        }
+    ]
+    assert "learning" not in stop
+    assert sms.step(driver.tick + 10, {"broadcast": [msg({})]}) == {}

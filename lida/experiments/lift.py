@@ -21,6 +21,7 @@ every step (``sms/estimate``) against where the simulator has the fingertips (``
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 from collections import defaultdict
@@ -128,8 +129,9 @@ class Lift:
     shown_error: float | None = None  # at the stop, against what the experimenter showed (what the memory got)
 
 
+@functools.cache
 def lifts(recording: Path) -> list[Lift]:
-    """The trials of a lift recording, in order."""
+    """The trials of a lift recording, in order (read once per recording: the figures share them)."""
     truth: dict[int, dict[str, Any]] = {}
     estimates = []
     for m in in_tick_order(recording):
@@ -168,9 +170,13 @@ def mean_band(values: list[float]) -> tuple[float, float, int]:
 def fig19(runs: list[Run]) -> dict[str, Any]:
     """The error at the stop by duration (units 6-65): overestimated? where does it peak?"""
     by_units: dict[int, list[float]] = defaultdict(list)
+    steps: dict[int, list[float]] = defaultdict(list)  # every step of every lift, not only at its stop
     shown_gap = 0.0
     for run in runs:
         for lift in lifts(run.recording):
+            for unit, error in lift.errors.items():
+                if unit <= DURATIONS[-1]:
+                    steps[unit].append(error)
             if lift.stop_units is None or lift.stop_error is None or lift.stop_units < DURATIONS[0]:
                 continue
             by_units[lift.stop_units].append(lift.stop_error)
@@ -184,6 +190,14 @@ def fig19(runs: list[Run]) -> dict[str, Any]:
         "pairs": pairs,
         "by_units": [{"units": u, "mean_mm": _mm(m), "band_mm": _mm(h), "n": n} for u, m, h, n in rows],
     }
+    if steps:
+        trajectory = [(u, float(np.mean(steps[u]))) for u in sorted(steps)]
+        top = max(trajectory, key=lambda t: t[1])
+        out["during_lift"] = {
+            "peak_units": top[0],
+            "peak_mm": _mm(top[1]),
+            "by_units": [{"units": u, "mean_mm": _mm(m), "n": len(steps[u])} for u, m in trajectory],
+        }
     if rows:
         everything = [e for u in units for e in by_units[u]]
         peak = int(np.argmax(means))
@@ -272,6 +286,16 @@ def statements(f19: dict[str, Any], f20: dict[str, Any]) -> list[dict[str, Any]]
             )
         )
         early = f19["peak_units"] <= 35 and f19["last_mm"] < f19["peak_mm"]
+        during = f19.get("during_lift")
+        if during:
+            rows.append(
+                _row(
+                    "Fig. 19",
+                    "(during the lifts) the error peaks early and then goes down",
+                    f"peak {during['peak_mm']} mm at unit {during['peak_units']} of the lifts",
+                    during["peak_units"] <= 35 and during["by_units"][-1]["mean_mm"] < during["peak_mm"],
+                )
+            )
         rows.append(
             _row(
                 "Fig. 19",
@@ -313,9 +337,9 @@ def _row(figure: str, chapter: str, ours: str, holds: bool) -> dict[str, Any]:
 
 def table(summary: dict[str, Any]) -> str:
     """The chapter's statements beside ours, as text."""
-    lines = [f"{'figure':8s} {'holds':5s}  {'the chapter says':55s} this run", "-" * 130]
+    lines = [f"{'figure':8s} {'holds':5s}  {'the chapter says':62s} this run", "-" * 130]
     for r in summary["statements"]:
-        lines.append(f"{r['figure']:8s} {'yes' if r['holds'] else 'NO':5s}  {r['chapter']:55s} {r['ours']}")
+        lines.append(f"{r['figure']:8s} {'yes' if r['holds'] else 'NO':5s}  {r['chapter']:62s} {r['ours']}")
     return "\n".join(lines) + "\n"
 
 
@@ -332,7 +356,16 @@ def _plot(f19: dict[str, Any], f20: dict[str, Any], out: Path) -> None:
         m = np.array([r["mean_mm"] for r in rows], dtype=float)
         h = np.array([r["band_mm"] if r["band_mm"] is not None else 0.0 for r in rows], dtype=float)
         ax.fill_between(u, m - h, m + h, alpha=0.25, label="95 % confidence band")
-        ax.plot(u, m, "o-", ms=3, label=f"mean of {f19['pairs']} stops")
+        ax.plot(u, m, "o-", ms=3, label=f"at the stop: mean of {f19['pairs']} stops")
+        during = f19.get("during_lift", {}).get("by_units", [])
+        if during:
+            ax.plot(
+                [r["units"] for r in during],
+                [r["mean_mm"] for r in during],
+                "--",
+                color="0.4",
+                label="during the lifts: every step of every lift (beyond the text)",
+            )
         ax.axhline(0, color="k", lw=0.6)
         ax.set_xlabel("duration of the lift (time units of 10 ms)")
         ax.set_ylabel("estimated minus actual hand height (mm)")

@@ -18,7 +18,10 @@ from typing import Any
 
 import tomli_w
 
+from recorder.reader import finished
 from services.runtime.paths import ROOT
+
+ATTEMPTS = 2  # runs of a condition whose recording the recorder could not finish in time
 
 
 @dataclass(frozen=True)
@@ -78,12 +81,17 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
     )
     lida = Path(sys.executable).with_name("lida")
     start = time.monotonic()
-    with open(log, "wb") as out_log:
-        proc = subprocess.run([str(lida), "run"], env=env, cwd=ROOT, stdout=out_log, stderr=subprocess.STDOUT)
-    seconds = time.monotonic() - start
-    if proc.returncode != 0 or not recording.is_file():
-        raise RunFailed(f"condition {condition.name} failed (exit {proc.returncode}); see {log}")
-    return Run(condition, recording, seconds, proc.returncode)
+    for attempt in range(1, ATTEMPTS + 1):
+        with open(log, "ab" if attempt > 1 else "wb") as out_log:
+            proc = subprocess.run([str(lida), "run"], env=env, cwd=ROOT, stdout=out_log, stderr=subprocess.STDOUT)
+        if proc.returncode != 0 or not recording.is_file():
+            raise RunFailed(f"condition {condition.name} failed (exit {proc.returncode}); see {log}")
+        if finished(recording):
+            return Run(condition, recording, time.monotonic() - start, proc.returncode)
+        # honcho kills a process 5 s after SIGTERM: on a loaded machine the recorder may not have written
+        # its backlog by then. The run is deterministic (lockstep, seeded), so it is run again.
+        print(f"(the recorder did not finish {recording.name}: running it again)", end=" ", flush=True)
+    raise RunFailed(f"condition {condition.name}: the recording was left unfinished {ATTEMPTS} times; see {log}")
 
 
 def run_all(conditions: Iterable[Condition], out: Path, port: int = 7600) -> list[Run]:

@@ -24,7 +24,7 @@ from services.sms.subsumption import Choice, MotorPlan, NetworkError, load_netwo
 
 ROOT = Path(__file__).resolve().parents[2]
 PUSH = NETWORKS / "push.toml"
-SCHEMA = json.loads((ROOT / "services" / "sms" / "learning.schema.json").read_text())
+SCHEMA = json.loads((ROOT / "schemas" / "learning.json").read_text())
 DETECTORS = ("near_front", "far_front", "near_left", "near_right", "bump", "stuck")
 COMMANDS = ("forward", "left13", "left22", "right13", "right22")
 

@@ -14,7 +14,8 @@ A detector reads a *source*:
 
 - a dotted path into the frame: ``ir.upper``, ``touch.left``, ``joints.joint1``,
   ``wrist_force.2`` (a list index); ``*`` stands for every key or item (``ir.*``: any IR
-  beam); a path ending at a list of numbers reads its magnitude (``wrist_force``: |F|);
+  beam), a key ending in ``*`` for every key with that prefix (``distance.front_*``); a path
+  ending at a list of numbers reads its magnitude (``wrist_force``: |F|);
 - ``vision.count`` (how many objects vision sees) and ``vision.nearest.<field>`` (a field
   of the nearest object, e.g. ``vision.nearest.width``);
 - ``stimuli:<name>``: present (value 1) when the experimenter's stimulus is in the frame.
@@ -156,6 +157,8 @@ def resolve(view: dict[str, Any], source: str) -> list[float]:
             if isinstance(node, dict):
                 if key == "*":
                     reached.extend(node.values())
+                elif key.endswith("*"):  # a prefix: ``distance.front_*`` reads the four front sensors
+                    reached.extend(v for k, v in node.items() if str(k).startswith(key[:-1]))
                 elif key in node:
                     reached.append(node[key])
             elif isinstance(node, list):

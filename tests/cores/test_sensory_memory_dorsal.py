@@ -24,3 +24,11 @@ def test_the_push_robot_s_distances_bump_and_stuck_go_on_in_the_dorsal_stream() 
     assert values["distance_front_left"] == 0.12 and values["distance_right_back"] == -1.0
     assert (values["bump"], values["stuck"]) == (1.0, 0.0)
     assert "bump" not in dorsal_values({"joints": {"joint1": 0.1}})  # the arm has no such switches
+
+
+def test_a_key_ending_in_a_star_reads_every_key_with_that_prefix() -> None:
+    from services.sensory_memory.core import resolve
+
+    view = {"distance": {"front_left": 0.1, "front_right": -1.0, "left_front": 0.2}}
+    assert sorted(resolve(view, "distance.front_*")) == [-1.0, 0.1]
+    assert resolve(view, "distance.*") == [0.1, -1.0, 0.2]

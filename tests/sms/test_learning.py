@@ -38,6 +38,24 @@ def core(tmp_path: Path | None = None, seed: int = 7, **learning) -> SmsCore:
     return SmsCore(params, seed, tmp_path)
 
 
+#: Where a distance puts an object for each of the network's bits (NEAR 0-0.15 m, FAR 0.15-0.25 m).
+PLACES = {"near_front": ("front_left", 0.1), "far_front": ("front_center_left", 0.2),
+          "near_left": ("left_front", 0.1), "near_right": ("right_front", 0.1)}
+SENSORS = ("front_left", "front_center_left", "front_center_right", "front_right",
+           "left_front", "left_back", "right_front", "right_back")
+
+
+def dorsal_of(**bits: float) -> dict[str, float]:
+    """The dorsal stream's raw values (distances, bump, stuck) that give the network these bits."""
+    unknown = set(bits) - set(DETECTORS)
+    assert not unknown, unknown
+    values = {f"distance_{s}": -1.0 for s in SENSORS}
+    for bit, (sensor, distance) in PLACES.items():
+        if bits.get(bit):
+            values[f"distance_{sensor}"] = distance
+    return {**values, "bump": float(bits.get("bump", 0)), "stuck": float(bits.get("stuck", 0))}
+
+
 class Driver:
     """Steps an SMS core with dorsal values, broadcasts on demand, starting the push plan first."""
 
@@ -47,7 +65,7 @@ class Driver:
         self.outputs: list[dict] = []
 
     def step(self, broadcast: int = 0, behavior: bool = False, **dorsal: float) -> dict:
-        values = {**dict.fromkeys(DETECTORS, 0), **dorsal}  # sensory memory sends every detector's value
+        values = dorsal_of(**dorsal)
         inputs: dict[str, list[Message]] = {"dorsal": [msg({"values": values}, self.tick)]}
         if broadcast:
             body = {"coalition": {"codelet": "c", "nodes": [], "activation": 1.0}, "trigger": "threshold"}
@@ -135,7 +153,7 @@ def test_the_dynamic_beta_comes_from_the_fsms_memory_of_errors_before_the_error(
 def rewards_of(module: str, **dorsal: float) -> dict[str, float]:
     """The FSM's immediate reward for each command it might have had out, on `dorsal`."""
     plan = MotorPlan(load_network(PUSH, VOCABULARY), chooser=lambda *_: (0, False))
-    plan.step(dorsal)
+    plan.step(dorsal_of(**dorsal))
     return {c: plan.reward(module, Choice(module, "", c)) for c in COMMANDS}
 
 
@@ -321,7 +339,7 @@ def test_a_declared_lines_command_sends_its_motor_map_and_learning_fits_its_sche
         command = next(c["command"] for c in body["choices"] if c["out"])
         assert motor["commands"] == [{"motor": m, "value": v} for m, v in wheels[command].items()]
         assert motor["module"] == next(c["fsm"] for c in body["choices"] if c["out"])
-    assert wheels["forward"] == {"left_wheel": 4.0, "right_wheel": 4.0}
+    assert wheels["forward"] == {"left_wheel": 10.0, "right_wheel": 10.0}  # the measured table
     assert wheels["left22"] == {"left_wheel": -4.2, "right_wheel": 4.2}
 
 

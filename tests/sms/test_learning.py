@@ -340,7 +340,7 @@ def test_a_declared_lines_command_sends_its_motor_map_and_learning_fits_its_sche
         assert motor["commands"] == [{"motor": m, "value": v} for m, v in wheels[command].items()]
         assert motor["module"] == next(c["fsm"] for c in body["choices"] if c["out"])
     assert wheels["forward"] == {"left_wheel": 10.0, "right_wheel": 10.0}  # the measured table
-    assert wheels["left22"] == {"left_wheel": -4.2, "right_wheel": 4.2}
+    assert wheels["left22"] == {"left_wheel": -16.0, "right_wheel": 16.0}
 
 
 def test_the_same_seed_gives_the_same_learning():

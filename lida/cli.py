@@ -68,13 +68,17 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    from .experiments import grip, lift
+    from .experiments import grip, lift, push
 
     out = Path(args.out or f"out/{args.name}{'-quick' if args.quick else ''}")
+    if args.name != "lift" and (args.blocks is not None or args.repetitions is not None):
+        raise SystemExit("lida experiment: --blocks and --repetitions are the lift experiment's")
+    if args.name != "push" and args.seeds is not None:
+        raise SystemExit("lida experiment: --seeds is the push experiment's")
     if args.name == "lift":
         return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions)
-    if args.blocks is not None or args.repetitions is not None:
-        raise SystemExit("lida experiment: --blocks and --repetitions are the lift experiment's")
+    if args.name == "push":
+        return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds)
     return grip.main(out, args.quick, args.seed, args.port, args.replot)
 
 
@@ -140,8 +144,12 @@ def parser() -> argparse.ArgumentParser:
     replay.add_argument("--module", action="append", help="module to replay (repeatable; default: every module)")
     replay.set_defaults(func=_replay)
     experiment = sub.add_parser("experiment", help="rerun a chapter's experiments on the live mind: figures and tables")
-    experiment.add_argument("name", choices=["grip", "lift"],
-                            help="grip: chapter 4 (Fig. 12-15, robustness); lift: chapter 5 (Fig. 19, 20)")
+    experiment.add_argument(
+        "name",
+        choices=["grip", "lift", "push"],
+        help="grip: chapter 4 (Fig. 12-15, robustness); lift: chapter 5 (Fig. 19, 20);"
+        " push: chapter 6 (Fig. 24, Table 3)",
+    )
     experiment.add_argument("--quick", action="store_true", help="a reduced size (what CI runs)")
     experiment.add_argument("--out", help="output folder (default out/<name>)")
     experiment.add_argument("--seed", type=int, default=0)
@@ -151,6 +159,7 @@ def parser() -> argparse.ArgumentParser:
     experiment.add_argument(
         "--repetitions", type=int, help="lift: Fig. 20's sequences per switching rate (default 25; --quick 2)"
     )
+    experiment.add_argument("--seeds", type=int, help="push: agents per condition (default 3; --quick 1)")
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")
     params.add_argument("module", nargs="?", help="only this module")
@@ -172,8 +181,13 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--ticks", type=int, default=5000, help="lockstep ticks of the grip scenario (default 5000)")
     bench.add_argument("--messages", type=int, default=2000, help="messages for the latency test (default 2000)")
     bench.add_argument("--realtime-s", type=float, default=10.0, help="simulated seconds of each realtime run")
-    bench.add_argument("--reliability", type=int, default=0, metavar="N",
-                       help="instead: N realtime grips (seeds 1..N) and how many lift")
+    bench.add_argument(
+        "--reliability",
+        type=int,
+        default=0,
+        metavar="N",
+        help="instead: N realtime grips (seeds 1..N) and how many lift",
+    )
     bench.add_argument("--reliability-ticks", type=int, default=4000, help="ticks of each reliability run")
     bench.add_argument("--hog", action="store_true", help="with --reliability: again beside a CPU-bound process")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")

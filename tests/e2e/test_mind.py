@@ -87,8 +87,8 @@ def test_replay_catches_a_changed_core(lockstep_runs, monkeypatch):
 
     original = sms_core.SmsCore._online_control
 
-    def nudged(self):
-        outputs = original(self)
+    def nudged(self, *args):
+        outputs = original(self, *args)
         for body in outputs.get("motor", []):
             body["commands"][0]["value"] += 1e-6
         return outputs

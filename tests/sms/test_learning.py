@@ -197,7 +197,7 @@ def test_the_first_broadcast_before_any_choice_updates_nothing():
 
 
 def test_a_suppressed_choice_is_not_credited():
-    driver = started(core(), near_front=1)  # the pusher is applicable: it suppresses the finder
+    driver = started(core(), bump=1)  # the pusher is applicable (touching): it suppresses the finder
     first = driver.outputs[-1]["learning"][0]["choices"]
     assert {c["fsm"]: c["out"] for c in first} == {"finder": False, "pusher": True}
     out = driver.step(broadcast=1, near_front=1, bump=1)

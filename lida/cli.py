@@ -78,7 +78,7 @@ def _experiment(args: argparse.Namespace) -> int:
     if args.name == "lift":
         return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions)
     if args.name == "push":
-        return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds)
+        return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs)
     return grip.main(out, args.quick, args.seed, args.port, args.replot)
 
 
@@ -160,6 +160,7 @@ def parser() -> argparse.ArgumentParser:
         "--repetitions", type=int, help="lift: Fig. 20's sequences per switching rate (default 25; --quick 2)"
     )
     experiment.add_argument("--seeds", type=int, help="push: agents per condition (default 3; --quick 1)")
+    experiment.add_argument("--jobs", type=int, default=1, help="push: minds run at once (2 suit two cores)")
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")
     params.add_argument("module", nargs="?", help="only this module")

@@ -298,7 +298,13 @@ def _write_csv(by_condition: dict[str, list[PushRun]], size: Size, path: Path) -
 
 
 def main(
-    out: Path, quick: bool, seed: int = 0, port: int = 7600, replot: bool = False, seeds: int | None = None
+    out: Path,
+    quick: bool,
+    seed: int = 0,
+    port: int = 7600,
+    replot: bool = False,
+    seeds: int | None = None,
+    jobs: int = 1,
 ) -> int:
     """Run the push experiment (or, with replot, reuse its recordings) and write its outputs into `out`."""
     size = QUICK if quick else FULL
@@ -308,7 +314,7 @@ def main(
         size = replace(size, seeds=seeds)
     out.mkdir(parents=True, exist_ok=True)
     todo = conditions(size, seed)
-    runs = recorded(todo, out) if replot else run_all(todo, out, port)
+    runs = recorded(todo, out) if replot else run_all(todo, out, port, jobs)
     summary = analyse(runs, out, size)
     print(text(summary))
     print(f"figures, CSV, recordings and summary in {out}")

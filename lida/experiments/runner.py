@@ -7,9 +7,12 @@ output folder next to its recording and log, so every figure can be traced to it
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
+import queue
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -94,9 +97,11 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
     raise RunFailed(f"condition {condition.name}: the recording was left unfinished {ATTEMPTS} times; see {log}")
 
 
-def run_all(conditions: Iterable[Condition], out: Path, port: int = 7600) -> list[Run]:
-    """Run conditions one after the other, printing progress."""
+def run_all(conditions: Iterable[Condition], out: Path, port: int = 7600, jobs: int = 1) -> list[Run]:
+    """Run conditions, `jobs` at a time (each on its own block of ports), printing progress; in order."""
     conditions = list(conditions)
+    if jobs > 1:
+        return _run_parallel(conditions, out, port, jobs)
     runs = []
     started = time.monotonic()
     for index, condition in enumerate(conditions, 1):
@@ -106,6 +111,36 @@ def run_all(conditions: Iterable[Condition], out: Path, port: int = 7600) -> lis
         left = (time.monotonic() - started) / index * (len(conditions) - index)
         print(f"{run.seconds:.1f} s (about {left:.0f} s to go)", flush=True)
     return runs
+
+
+PORTS_PER_JOB = 20  # a mind's processes take a few ports from its base (LIDA_ZENOH_PORT)
+
+
+def _run_parallel(conditions: list[Condition], out: Path, port: int, jobs: int) -> list[Run]:
+    """Several minds at once: lockstep minds wait on each other's messages, so two share two cores well."""
+    free: queue.Queue[int] = queue.Queue()
+    for k in range(jobs):
+        free.put(port + k * PORTS_PER_JOB)
+    started = time.monotonic()
+    done = 0
+    lock = threading.Lock()
+
+    def one(condition: Condition) -> Run:
+        nonlocal done
+        base = free.get()
+        try:
+            run = run_condition(condition, out, base)
+        finally:
+            free.put(base)
+        with lock:
+            done += 1
+            left = (time.monotonic() - started) / done * (len(conditions) - done)
+            print(f"[{done}/{len(conditions)}] {condition.name} ({condition.ticks} ticks): {run.seconds:.1f} s "
+                  f"(about {left:.0f} s to go)", flush=True)
+        return run
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(one, conditions))
 
 
 def recorded(conditions: list[Condition], out: Path) -> list[Run]:

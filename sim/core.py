@@ -220,18 +220,9 @@ class SimCore(Core):
         self._begin_tick(tick)
         if tick == self.params.take_away_at:
             self.world.take_object_away()
-        for message in inputs.get("motor", []):
-            for command in _body(message).get("commands", []):
-                try:
-                    self.world.apply([command])
-                except (KeyError, ValueError) as exc:  # a valid message naming no motor of this robot
-                    self.rejected.append(f"tick {tick}: {exc}")
-        self._physics_step()
-        if tick % self.params.sensing_period != 0:
+        frame = self._apply_and_step(tick, inputs)
+        if frame is None:
             return {}
-        if not self._pipeline.needs_every_tick:
-            self._pipeline.observe(self.world.sensors())
-        frame = self._pipeline.emit()
         truth = self._truth()
         shown = stimuli_at(self.params.stimuli, tick)
         if self._lift_pose is not None:
@@ -245,6 +236,21 @@ class SimCore(Core):
             self.world.replace_object(float(self.rng.uniform(-jitter, jitter)) if jitter else 0.0)
             self._protocol.next_trial()
         return {"sensors": [frame], "truth": [truth]}
+
+    def _apply_and_step(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, Any] | None:
+        """Apply the tick's motor commands in order, take one physics step; the sensor frame if one is due."""
+        for message in inputs.get("motor", []):
+            for command in _body(message).get("commands", []):
+                try:
+                    self.world.apply([command])
+                except (KeyError, ValueError) as exc:  # a valid message naming no motor of this robot
+                    self.rejected.append(f"tick {tick}: {exc}")
+        self._physics_step()
+        if tick % self.params.sensing_period != 0:
+            return None
+        if not self._pipeline.needs_every_tick:
+            self._pipeline.observe(self.world.sensors())
+        return self._pipeline.emit()
 
     def _step_wheeled(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, list[dict[str, Any]]]:
         """``step`` for the push world: a trial may start, the commands apply, one physics step.
@@ -260,18 +266,9 @@ class SimCore(Core):
             self._physics_step()
         if push.starts_at(tick):
             self.world.restart()
-        for message in inputs.get("motor", []):
-            for command in _body(message).get("commands", []):
-                try:
-                    self.world.apply([command])
-                except (KeyError, ValueError) as exc:  # a valid message naming no motor of this robot
-                    self.rejected.append(f"tick {tick}: {exc}")
-        self._physics_step()
-        if tick % self.params.sensing_period != 0:
+        frame = self._apply_and_step(tick, inputs)
+        if frame is None:
             return {}
-        if not self._pipeline.needs_every_tick:
-            self._pipeline.observe(self.world.sensors())
-        frame = self._pipeline.emit()
         frame["stuck"] = self._stuck.read(self.world.pose())
         shown = stimuli_at(self.params.stimuli, tick)
         if shown:

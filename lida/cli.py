@@ -67,6 +67,17 @@ def _replay(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _positive(text: str) -> int:
+    """An argparse type: a whole number of 1 or more."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of 1 or more, got {text!r}")
+    return value
+
+
 def _experiment(args: argparse.Namespace) -> int:
     from .experiments import grip, lift, push
 
@@ -155,12 +166,12 @@ def parser() -> argparse.ArgumentParser:
     experiment.add_argument("--seed", type=int, default=0)
     experiment.add_argument("--port", type=int, default=7600, help="first Zenoh port of the runs")
     experiment.add_argument("--replot", action="store_true", help="draw the figures again from the recordings")
-    experiment.add_argument("--blocks", type=int, help="lift: Fig. 19's blocks of 60 lifts (default 40; --quick 1)")
+    experiment.add_argument("--blocks", type=_positive, help="lift: Fig. 19's blocks of 60 lifts (default 40, quick 1)")
     experiment.add_argument(
-        "--repetitions", type=int, help="lift: Fig. 20's sequences per switching rate (default 25; --quick 2)"
+        "--repetitions", type=_positive, help="lift: Fig. 20's sequences per switching rate (default 25; --quick 2)"
     )
-    experiment.add_argument("--seeds", type=int, help="push: agents per condition (default 3; --quick 1)")
-    experiment.add_argument("--jobs", type=int, default=1, help="push: minds run at once (2 suit two cores)")
+    experiment.add_argument("--seeds", type=_positive, help="push: agents per condition (default 3; --quick 1)")
+    experiment.add_argument("--jobs", type=_positive, default=1, help="push: minds run at once (2 suit two cores)")
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")
     params.add_argument("module", nargs="?", help="only this module")

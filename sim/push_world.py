@@ -23,7 +23,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from sim.world import _in_range
+from sim.world import MjWorld, _in_range
 
 #: The eight distance sensors (chapter 6: four on the front, two on each side, orthogonal).
 DISTANCE_SENSORS: tuple[str, ...] = (
@@ -104,7 +104,7 @@ class StuckSensor:
         return int(moved <= self.distance and turned <= self.angle)
 
 
-class PushWorld:
+class PushWorld(MjWorld):
     """One MuJoCo world with the wheeled robot and the boxes, driven by named wheel speeds.
 
     ``step()`` advances exactly one physics step (one tick, 1 ms). Deterministic: same
@@ -136,11 +136,8 @@ class PushWorld:
         self._boxes = [
             m.body(i).id for i in range(m.nbody) if m.body(i).name.startswith(BOX_PREFIX)
         ]
-        self._opt = m.opt
-        self._read_flags = int(m.opt.disableflags)
-        self._step_flags = self._read_flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self._init_stepping()
         self.geometry = self._read_geometry(min(c for _, rays in self._rays for _, c in rays))
-        self._stale = False
         self.reset()
 
     def _read_geometry(self, sensor_range: float) -> WheeledGeometry:
@@ -206,12 +203,7 @@ class PushWorld:
         Unknown motors raise KeyError naming the known ones, non-finite values ValueError.
         """
         for cmd in commands:
-            name = cmd["motor"]
-            if name not in self._motor_ids:
-                raise KeyError(f"unknown motor {name!r}; known motors: {list(self.motors)}")
-            value = float(cmd["value"])
-            if not math.isfinite(value):
-                raise ValueError(f"motor {name!r}: non-finite value {value!r}")
+            name, value = self._command(cmd)
             self.data.ctrl[self._motor_ids[name]] = value
 
     def step(self) -> None:
@@ -219,25 +211,10 @@ class PushWorld:
 
         The step's contacts (found before its integration) feed the bump sensor's latch.
         """
-        opt = self._opt
-        opt.disableflags = self._step_flags
-        mujoco.mj_step(self.model, self.data)
-        opt.disableflags = self._read_flags
-        self._stale = True
+        self._physics_step()
         if not self._bumped:
             bumper = self._bumper
             self._bumped = any(bumper in pair for pair in self.data.contact.geom.tolist())
-
-    def _refresh(self) -> None:
-        """Recompute positions, contacts and sensors for the current state (changes no state)."""
-        if self._stale:
-            mujoco.mj_forward(self.model, self.data)
-            self._stale = False
-
-    @property
-    def time(self) -> float:
-        """Simulated time in seconds since reset."""
-        return float(self.data.time)
 
     # ---------------------------------------------------------------- reading
     def sensors(self) -> dict[str, Any]:

@@ -206,7 +206,64 @@ def _in_range(value: float, cutoff: float) -> float:
     return value
 
 
-class GripWorld:
+class MjWorld:
+    """What every world of the simulator shares: stepping with sensors off, reading after, motor checks.
+
+    Subclasses set ``model``, ``data`` and ``_motor_ids`` (motor name -> actuator id), then call
+    ``_init_stepping``.
+    """
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    _motor_ids: dict[str, int]
+
+    def _init_stepping(self) -> None:
+        m = self.model
+        self._opt = m.opt
+        self._read_flags = int(m.opt.disableflags)
+        self._step_flags = self._read_flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self._stale = False
+
+    def _physics_step(self) -> None:
+        """One mj_step with the sensors off.
+
+        What mj_step computes of them describes the state before its integration and is never read
+        (``_refresh`` computes the readings after it), and they feed nothing back into the physics.
+        """
+        opt = self._opt
+        opt.disableflags = self._step_flags
+        mujoco.mj_step(self.model, self.data)
+        opt.disableflags = self._read_flags
+        self._stale = True
+
+    def _refresh(self) -> None:
+        """Recompute positions, contacts and sensors for the current state.
+
+        mj_step leaves them at the state before its integration; readings
+        must describe the state after the step.  mj_forward changes no state,
+        so reading never alters the trajectory.
+        """
+        if self._stale:
+            mujoco.mj_forward(self.model, self.data)
+            self._stale = False
+
+    @property
+    def time(self) -> float:
+        """Simulated time in seconds since reset."""
+        return float(self.data.time)
+
+    def _command(self, cmd: Mapping[str, Any]) -> tuple[str, float]:
+        """A command's motor and finite value; KeyError naming the known motors, ValueError if not finite."""
+        name = cmd["motor"]
+        if name not in self._motor_ids:
+            raise KeyError(f"unknown motor {name!r}; known motors: {list(self._motor_ids)}")
+        value = float(cmd["value"])
+        if not math.isfinite(value):
+            raise ValueError(f"motor {name!r}: non-finite value {value!r}")
+        return name, value
+
+
+class GripWorld(MjWorld):
     """One MuJoCo world with the arm, driven by named motor commands.
 
     ``step()`` advances exactly one physics step (one tick, 1 ms in the
@@ -263,12 +320,9 @@ class GripWorld:
         object_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_GEOM)
         size = m.geom_size[object_geom]
         self._object_size = (float(2 * size[1]), float(2 * size[2])) if object_geom >= 0 else None
-        self._opt = m.opt
-        self._read_flags = int(m.opt.disableflags)
-        self._step_flags = self._read_flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self._init_stepping()
         self.geometry = self._read_geometry()
         self._object_rest_z = 0.0
-        self._stale = False
         self.reset({})
 
     # ------------------------------------------------------------------ setup
@@ -403,44 +457,14 @@ class GripWorld:
         the closed gap), the value Eq. 10 sends "to the grippers" after subtracting the gap.
         """
         for cmd in commands:
-            name = cmd["motor"]
-            if name not in self._motor_ids:
-                raise KeyError(f"unknown motor {name!r}; known motors: {list(self.motors)}")
-            value = float(cmd["value"])
-            if not math.isfinite(value):
-                raise ValueError(f"motor {name!r}: non-finite value {value!r}")
+            name, value = self._command(cmd)
             if name == "gripper":
                 value += self.geometry.closed_gap
             self.data.ctrl[self._motor_ids[name]] = value
 
     def step(self) -> None:
-        """Advance one physics step (one tick).
-
-        Sensors are off during the step: what mj_step computes of them describes
-        the state before its integration and is never read (``_refresh`` computes
-        the readings after it), and they feed nothing back into the physics.
-        """
-        opt = self._opt
-        opt.disableflags = self._step_flags
-        mujoco.mj_step(self.model, self.data)
-        opt.disableflags = self._read_flags
-        self._stale = True
-
-    def _refresh(self) -> None:
-        """Recompute positions, contacts and sensors for the current state.
-
-        mj_step leaves them at the state before its integration; readings
-        must describe the state after the step.  mj_forward changes no state,
-        so reading never alters the trajectory.
-        """
-        if self._stale:
-            mujoco.mj_forward(self.model, self.data)
-            self._stale = False
-
-    @property
-    def time(self) -> float:
-        """Simulated time in seconds since reset."""
-        return float(self.data.time)
+        """Advance one physics step (one tick), sensors off (``MjWorld._physics_step``)."""
+        self._physics_step()
 
     # ---------------------------------------------------------------- reading
     def aperture(self) -> float:

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import paths as scene
 from .measures import GripTrace, aperture_at_close, aperture_profile, grip_trace, max_aperture_before_close
-from .runner import Condition, Run, recorded, run_all
+from .runner import Condition, Run, runs_for
 
 SPEC = "specification"
 
@@ -388,10 +388,9 @@ def _yes(p: dict[str, bool]) -> str:
 
 def main(out: Path, quick: bool, seed: int = 0, port: int = 7600, replot: bool = False) -> int:
     """Run the grip experiment (or, with replot, reuse its recordings) and write its outputs into `out`."""
-    out.mkdir(parents=True, exist_ok=True)
     size = QUICK if quick else FULL
     todo = conditions(size, seed)
-    runs = recorded(todo, out) if replot else run_all(todo, out, port)
+    runs = runs_for(todo, out, port, replot)
     summary = analyse(runs, out, size.consecutive)
     print(table(summary))
     print(f"figures, CSV, recordings and summary in {out}")

@@ -33,7 +33,7 @@ import numpy as np
 
 from recorder.reader import in_tick_order
 
-from .runner import Condition, Run, recorded, run_all
+from .runner import Condition, Run, runs_for
 
 UNIT = 10  # ticks in one of the chapter's time units: one SMS step (10 ms), one lift move, one estimation step
 DURATIONS = list(range(6, 66))  # units; "the first 5 time units" are the initiation, not collected (line 1209)
@@ -436,13 +436,9 @@ def main(
 ) -> int:
     """Run the lift experiments (or, with replot, reuse their recordings) and write their outputs into `out`."""
     size = QUICK if quick else FULL
-    for name, value in (("blocks", blocks), ("repetitions", repetitions)):
-        if value is not None and value < 1:
-            raise SystemExit(f"lida experiment lift: --{name} must be 1 or more, got {value}")
     size = replace(size, blocks=blocks or size.blocks, repetitions=repetitions or size.repetitions)
-    out.mkdir(parents=True, exist_ok=True)
     todo = conditions(size, seed)
-    runs = recorded(todo, out) if replot else run_all(todo, out, port)
+    runs = runs_for(todo, out, port, replot)
     summary = analyse(runs, out)
     print(table(summary))
     print(f"figures, CSV, recordings and summary in {out}")

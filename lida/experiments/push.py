@@ -32,7 +32,7 @@ from scipy import stats
 
 from recorder.reader import in_tick_order
 
-from .runner import Condition, Run, recorded, run_all
+from .runner import Condition, Run, runs_for
 
 STEP = 50  # ticks in one step of the agent (line 1389: "each step is simulated with 50 virtual time units")
 #: The six conditions (line 1378) and what each declares of the SMS's learning.
@@ -309,12 +309,9 @@ def main(
     """Run the push experiment (or, with replot, reuse its recordings) and write its outputs into `out`."""
     size = QUICK if quick else FULL
     if seeds is not None:
-        if seeds < 1:
-            raise SystemExit(f"lida experiment push: --seeds must be 1 or more, got {seeds}")
         size = replace(size, seeds=seeds)
-    out.mkdir(parents=True, exist_ok=True)
     todo = conditions(size, seed)
-    runs = recorded(todo, out) if replot else run_all(todo, out, port, jobs)
+    runs = runs_for(todo, out, port, replot, jobs)
     summary = analyse(runs, out, size)
     print(text(summary))
     print(f"figures, CSV, recordings and summary in {out}")

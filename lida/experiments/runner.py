@@ -152,3 +152,9 @@ def recorded(conditions: list[Condition], out: Path) -> list[Run]:
             raise FileNotFoundError(f"{recording}: no recording of condition {condition.name}; run without --replot")
         runs.append(Run(condition, recording, 0.0, 0))
     return runs
+
+
+def runs_for(conditions: list[Condition], out: Path, port: int, replot: bool, jobs: int = 1) -> list[Run]:
+    """The experiment's runs: run now (into `out`), or with replot those an earlier call recorded there."""
+    out.mkdir(parents=True, exist_ok=True)
+    return recorded(conditions, out) if replot else run_all(conditions, out, port, jobs)

@@ -268,9 +268,14 @@ class _Reader:
             raise self.fail(where, f"expected a number, got {value!r}")
         return float(value)
 
+    def array(self, value: Any, where: str, of: str, nonempty: bool = False) -> list[Any]:
+        """An array (of `of`, for the message), non-empty if asked."""
+        if not isinstance(value, list) or (nonempty and not value):
+            raise self.fail(where, f"expected a {'non-empty ' if nonempty else ''}array of {of}, got {value!r}")
+        return value
+
     def strings(self, value: Any, where: str) -> tuple[str, ...]:
-        if not isinstance(value, list):
-            raise self.fail(where, f"expected an array of strings, got {value!r}")
+        self.array(value, where, "strings")
         return tuple(self.string(v, f"{where}[{i}]") for i, v in enumerate(value))
 
     def numbers(self, value: Any, where: str) -> dict[str, float]:
@@ -523,9 +528,7 @@ def _module(
         if learns and learn is None:
             raise r.fail(f"{sw}.learn", f"module {name} declares no [{where}.learn] to choose by")
         transitions = []
-        raw = st.get("transitions", [])
-        if not isinstance(raw, list):
-            raise r.fail(f"{sw}.transitions", f"expected an array of tables, got {raw!r}")
+        raw = r.array(st.get("transitions", []), f"{sw}.transitions", "tables")
         for i, t in enumerate(raw):
             tw = f"{sw}.transitions[{i}]"
             tt = r.table(t, tw)
@@ -552,17 +555,13 @@ def _learn(r: _Reader, spec: Any, where: str, verbs: Mapping[str, int], local: s
     table = r.table(spec, where)
     allowed = ("commands", "state", "reward", "exploration", "handcoded", "doc")
     r.keys(table, where, allowed, ("commands", "state", "reward"))
-    raw = table["commands"]
-    if not isinstance(raw, list) or not raw:
-        raise r.fail(f"{where}.commands", f"expected a non-empty array of commands, got {raw!r}")
+    raw = r.array(table["commands"], f"{where}.commands", "commands", nonempty=True)
     commands = tuple(r.command(c, f"{where}.commands[{i}]", verbs, local) for i, c in enumerate(raw))
     names = [c.verb for c in commands]
     for i, verb in enumerate(names):
         if names.index(verb) != i:
             raise r.fail(f"{where}.commands[{i}]", f"{verb!r} is listed twice; the commands must be distinct verbs")
-    features_raw = table["state"]
-    if not isinstance(features_raw, list) or not features_raw:
-        raise r.fail(f"{where}.state", f"expected a non-empty array of expressions, got {features_raw!r}")
+    features_raw = r.array(table["state"], f"{where}.state", "expressions", nonempty=True)
     features = tuple(r.expression(f, f"{where}.state[{i}]", local) for i, f in enumerate(features_raw))
     did = {f"did_{verb}" for verb in names}
     for n in sorted(did & local):
@@ -572,9 +571,7 @@ def _learn(r: _Reader, spec: Any, where: str, verbs: Mapping[str, int], local: s
     if not 0.0 <= exploration <= 1.0:
         raise r.fail(f"{where}.exploration", f"expected a share in [0, 1], got {exploration!r}")
     rules = []
-    raw_rules = table.get("handcoded", [])
-    if not isinstance(raw_rules, list):
-        raise r.fail(f"{where}.handcoded", f"expected an array of {{when, choose}} tables, got {raw_rules!r}")
+    raw_rules = r.array(table.get("handcoded", []), f"{where}.handcoded", "{when, choose} tables")
     for i, rule in enumerate(raw_rules):
         rw = f"{where}.handcoded[{i}]"
         rt = r.table(rule, rw)
@@ -702,8 +699,7 @@ def _resolve(r: _Reader, modules: dict, nodes: dict, feeds: dict, lines: tuple) 
 
 
 def _levels(r: _Reader, raw: Any, modules: dict, nodes: dict) -> tuple[Level, ...]:
-    if not isinstance(raw, list) or not raw:
-        raise r.fail("levels", f"expected a non-empty array of tables, got {raw!r}")
+    r.array(raw, "levels", "tables", nonempty=True)
     placed: dict[str, str] = {}
     levels = []
     for i, spec in enumerate(raw):

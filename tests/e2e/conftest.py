@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -51,3 +52,14 @@ def lockstep_runs(tmp_path_factory) -> tuple[MindRun, MindRun]:
     """Two lockstep runs of the grip mind with the same seed and ticks."""
     base = tmp_path_factory.mktemp("mind")
     return run_mind(base / "a"), run_mind(base / "b")
+
+
+def lida_experiment(name: str, out: Path, *extra: str, ports: int = 12, timeout: int = 900) -> dict:
+    """`lida experiment <name> --quick --out <out> ...` on its own ports; its summary.json (asserts it succeeded)."""
+    lida = str(Path(sys.executable).with_name("lida"))
+    args = [lida, "experiment", name, "--quick", "--out", str(out), *extra]
+    if "--replot" not in extra:
+        args += ["--port", str(free_port_base(ports))]
+    done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return json.loads((out / "summary.json").read_text())

@@ -4,16 +4,10 @@ errors grows by one error a lift."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
 
 from recorder.reader import in_tick_order
-from tests.e2e.conftest import run_mind
-from tests.support.procs import ROOT, free_port_base
+from tests.e2e.conftest import lida_experiment, run_mind
 
 pytestmark = pytest.mark.e2e
 
@@ -82,18 +76,9 @@ def test_the_lift_experiment_runs_at_a_reduced_size_and_keeps_the_chapter_s_dire
     lifts per rate, at 10 % and 90 %); exact values are the full run's (README).
     """
     out = tmp_path / "lift"
-    lida = str(Path(sys.executable).with_name("lida"))
-    done = subprocess.run(
-        [lida, "experiment", "lift", "--quick", "--out", str(out), "--port", str(free_port_base(12))],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    summary = lida_experiment("lift", out)
     for name in ("fig19.png", "fig20.png", "lifts.csv", "summary.json", "summary.txt"):
         assert (out / name).is_file(), name
-    summary = json.loads((out / "summary.json").read_text())
     f19, f20 = summary["fig19"], summary["fig20"]
     assert f19["pairs"] >= 8 and f19["mean_error_mm"] > 0  # overestimated (measured: the physics and the model)
     assert f19["shown_minus_truth_max_mm"] < 1e-6  # the memory got exactly the error the figures show
@@ -105,11 +90,4 @@ def test_the_lift_experiment_runs_at_a_reduced_size_and_keeps_the_chapter_s_dire
     assert high["last_mm"] >= 0.9 * high["peak_mm"]  # at 90 % it rises without the later decline
     none, kalman = f20["none"], f20["kalman"]
     assert none["last_mm"] > 2 * kalman["last_mm"] > 0  # dead reckoning drifts; the correction bounds it
-    replot = subprocess.run(
-        [lida, "experiment", "lift", "--quick", "--out", str(out), "--replot"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert replot.returncode == 0 and json.loads((out / "summary.json").read_text()) == summary
+    assert lida_experiment("lift", out, "--replot") == summary

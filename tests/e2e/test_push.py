@@ -4,17 +4,12 @@ robot moves."""
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
 from recorder.reader import in_tick_order
-from tests.e2e.conftest import run_mind
-from tests.support.procs import ROOT, free_port_base
+from tests.e2e.conftest import lida_experiment, run_mind
 
 pytestmark = pytest.mark.e2e
 
@@ -53,27 +48,11 @@ def test_the_push_experiment_runs_at_a_reduced_size(tmp_path):
     the hand-coded pusher, which goes forward on every bump, earns more than the random one.
     """
     out = tmp_path / "push"
-    lida = str(Path(sys.executable).with_name("lida"))
-    done = subprocess.run(
-        [lida, "experiment", "push", "--quick", "--jobs", "2", "--out", str(out), "--port", str(free_port_base(40))],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    summary = lida_experiment("push", out, "--jobs", "2", ports=40)
     for name in ("fig24.png", "table3.png", "push.csv", "summary.json", "summary.txt"):
         assert (out / name).is_file(), name
-    summary = json.loads((out / "summary.json").read_text())
     table = summary["table3"]
     assert set(table) == {"random", "handcoded", "constant_0.1", "constant_0.5", "constant_0.9", "dynamic"}
     assert table["handcoded"]["average_reward"] > table["random"]["average_reward"]
     assert len(summary["claims"]) == 6 and all(c["tests"] for c in summary["claims"])
-    replot = subprocess.run(
-        [lida, "experiment", "push", "--quick", "--out", str(out), "--replot"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert replot.returncode == 0 and json.loads((out / "summary.json").read_text()) == summary
+    assert lida_experiment("push", out, "--replot") == summary

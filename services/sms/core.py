@@ -25,10 +25,18 @@ configurations:
   not the SMS's: the expectation codelet that action selection makes with the behavior
   recognises the check points from what perception and the workspace hold;
 - a behavior whose action is one of ``stop_actions`` stops the running plan: the arm holds
-  still until a new behavior.
+  still until a new behavior;
+- *motor priming* (ch. 7, ``priming.py``): templates an expectation pre-selected
+  (``priming.expected``) await their target; its onset in the dorsal stream, before any
+  behavior, specifies a ready plan whose tension rises while it waits. The selected behavior
+  starts every ready plan and gives its own a specified force; each plan's commands on a
+  declared line are scaled by its power (tension plus that force) and the commands of all
+  running plans on one motor add up. The movement ends when the behavior's own plan finds
+  its ``final`` check point; what the plans' tensions are goes out on ``priming``.
 
-``plans`` holds the current motor plan by its template's name (a newly selected template
-replaces it) and ``pose`` is the SMS's estimate of the arm's joints. Sensory Motor Memory is
+``plans`` holds the motor plans by their template's name: without priming only the current
+one (a newly selected template replaces it), with priming every ready and running plan of
+the movement. ``pose`` is the SMS's estimate of the arm's joints. Sensory Motor Memory is
 the file ``params.memory`` in the store directory the shell gives the core, or in memory when
 it gives none; the core never picks a path itself.
 """
@@ -46,6 +54,7 @@ from .estimation import EstimationParams, Estimator, eta, load_motion
 from .kinematics import MOVES, STEP, Arm, Pose, move
 from .learning import Learner, LearningParams
 from .memory import SensoryMotorMemory
+from .priming import PrimingParams, Tension
 from .specification import SpecificationParams, Specified, UpdateParams, specify, update
 from .subsumption import MotorPlan, Network, NetworkError, StepResult, Vocabulary, parse_network
 
@@ -84,6 +93,7 @@ class SmsParams(ModuleParams):
     believed_load: float = 0.0  # kg, the mass the internal model believes the hand carries (ch. 5: 0.2)
     estimation: EstimationParams = EstimationParams()  # the estimation process (ch. 5); "none" by default
     learning: LearningParams = LearningParams()  # ch. 6's condition for networks with learning FSMs (grip, lift: none)
+    priming: PrimingParams = PrimingParams()  # ch. 7's extended SMS: expectation, ready plans, tension (off by default)
 
     def check(self) -> None:
         """Reject declarations that cannot move the arm."""
@@ -102,7 +112,7 @@ class SmsParams(ModuleParams):
             raise ValueError(f"velocity_gains: expected three positive gains, got {self.velocity_gains!r}")
         if not (math.isfinite(self.believed_load) and self.believed_load >= 0):
             raise ValueError(f"believed_load: expected a mass >= 0 kg, got {self.believed_load!r}")
-        for name in ("specification", "update", "estimation", "learning"):
+        for name in ("specification", "update", "estimation", "learning", "priming"):
             try:
                 getattr(self, name).check()
             except ValueError as exc:
@@ -129,6 +139,14 @@ class RunningPlan:
     loaded: bool = False  # the internal model takes the believed load as carried (the plan's `carried` memory)
     halted: bool = False  # velocity drive: the zero speeds that stop the arm have been sent
     report: dict[str, Any] | None = None  # the estimate of this step, published on `estimate`
+    tension: Tension | None = None  # ch. 7: the plan's tension (plans of an extended SMS only)
+    ready: bool = False  # ch. 7: specified before any behavior (primed), waiting to run
+    force: float = 0.0  # ch. 7: the force the behavior specified for its own plan (N), for the whole movement
+    own: bool = False  # ch. 7: the selected behavior's own plan (its final check point ends the movement)
+
+    def power(self, tick: int) -> float:
+        """What scales its commands on declared lines: 1, or (ch. 7) its tension plus the behavior's force."""
+        return 1.0 if self.tension is None else self.tension.value(tick) + self.force
 
 
 class SmsCore(Core):
@@ -157,7 +175,13 @@ class SmsCore(Core):
             self.memory.put_template(network.name, text, str(path))
         for name, (text, source, _) in self.memory.templates().items():
             self.networks[name] = parse_network(text, source, VOCABULARY)
+        for name in params.priming.expected:
+            if name not in self.networks or self.networks[name].priming is None:
+                have = ", ".join(n for n, net in self.networks.items() if net.priming is not None) or "none"
+                raise ValueError(f"priming.expected: {name!r} is no template with a [priming] table (have: {have})")
         self.plans: dict[str, RunningPlan] = {}
+        self.cues: dict[str, bool] = {}  # ch. 7: whether each pre-selected template's cue held in the last frame
+        self.events: list[dict[str, Any]] = []  # ch. 7: what priming did this step (published on `priming`)
         self.pose: Pose | None = None
         self.dorsal: dict[str, Any] = {}
         self.width_tick: int | None = None
@@ -177,10 +201,14 @@ class SmsCore(Core):
         if fresh:  # estimate the newest frame before anything acts on it
             for r in self.plans.values():
                 self._estimate(r, self._sensed())
+            if self.params.priming.enabled:
+                self._prime()
         for message in inputs.get("behavior", []):
             self._select(message.body)
         cued = bool(inputs.get("broadcast"))  # a conscious broadcast arrived: it cues the reward updates
         outputs = self._online_control(cued)
+        if any(r.tension is not None for r in self.plans.values()) or self.events:
+            self._report_priming(outputs)
         reports = [r.report for r in self.plans.values() if r.report is not None]
         for r in self.plans.values():
             r.report = None
@@ -199,6 +227,9 @@ class SmsCore(Core):
         template = self.params.templates.get(action)  # type: ignore[arg-type]
         if template is None or template not in self.networks:
             return  # not an action this SMS executes
+        if self.networks[template].priming is not None:  # a template that can be primed (ch. 7)
+            self._start_movement(template, behavior)
+            return
         current = self.plans.get(template)
         if current is not None and not current.stopped and not (self.params.restart and self._done(current)):
             return  # already executing (or holding the result of) this template
@@ -222,6 +253,97 @@ class SmsCore(Core):
             running.eta = eta(remembered.n, remembered.s, estimation.theta)
         self.plans = {template: running}
         self.pose = None  # re-read the sensed joints when the plan starts
+
+    # ----- motor priming (ch. 7) -----------------------------------------------------------
+    def _prime(self) -> None:
+        """The newest frame may prime: a pre-selected template's cue onset specifies a ready plan.
+
+        Only an onset primes (the cue absent in the frame before), only while no movement runs
+        (the SMS is not preparing what it is executing), and one ready plan per template; a ready
+        plan no behavior started within ``wait_limit`` ticks is given up.
+        """
+        p = self.params.priming
+        moving = any(not r.ready and not r.stopped for r in self.plans.values())
+        for template in p.expected:
+            network = self.networks[template]
+            assert network.priming is not None
+            inputs = network.input_values(self.dorsal)
+            fires = network.priming.fires(inputs)
+            onset = fires and not self.cues.get(template, False)
+            self.cues[template] = fires
+            current = self.plans.get(template)
+            if current is not None and current.ready and self.tick - current.started > p.wait_limit:
+                del self.plans[template]
+                self.events.append({"event": "given_up", "plan": template, "tick": self.tick})
+                current = None
+            if onset and not moving and (current is None or current.stopped):
+                self.plans[template] = self._primed_plan(template, dict(inputs), ready=True)
+                event = {"event": "primed", "plan": template, "tick": self.tick, "frame_tick": self.frame_tick}
+                self.events.append(event)
+
+    def _primed_plan(
+        self, template: str, inputs: dict[str, float], ready: bool, behavior: dict | None = None
+    ) -> RunningPlan:
+        """A plan of a pre-selected template, its values specified from `inputs`; tension 0 from now."""
+        network = self.networks[template]
+        plan = MotorPlan(network, chooser=self.learner.chooser(template) if network.learning else None)
+        values = network.priming.values(inputs) if network.priming is not None else {}
+        plan.bind(values)
+        reason = "primed: the awaited target appeared" if ready else "at the behavior's arrival"
+        specified = Specified(values, "dorsal", reason, None)
+        running = RunningPlan(template, dict(behavior or {}), plan, specified, self.tick)
+        running.tension = Tension(self.params.priming.tension, self.tick)
+        running.ready = ready
+        return running
+
+    def _start_movement(self, template: str, behavior: dict[str, Any]) -> None:
+        """The selected behavior starts every ready plan and gives its own plan the specified force.
+
+        With no ready plan of its own template (nothing primed it, as always in the original
+        SMS) the behavior's plan is specified now and starts at once, with no tension; a behavior
+        arriving while a movement runs changes nothing.
+        """
+        if any(not r.ready and not r.stopped for r in self.plans.values()):
+            return  # already executing
+        own = self.plans.get(template)
+        if own is None or not own.ready:
+            own = self._primed_plan(template, self.networks[template].input_values(self.dorsal), False, behavior)
+            self.plans[template] = own
+        own.behavior = dict(behavior)
+        own.own = True
+        force = (behavior.get("bindings") or {}).get("force")
+        valid = isinstance(force, (int, float)) and not isinstance(force, bool) and math.isfinite(force) and force >= 0
+        own.force = float(force) if valid else self.params.priming.force
+        for name, r in list(self.plans.items()):
+            if r.stopped:
+                del self.plans[name]
+                continue
+            assert r.tension is not None
+            r.tension.start(self.tick)
+            r.ready = False
+            r.started = self.tick
+            self.events.append({"event": "started", "plan": name, "tick": self.tick, "tension": r.tension.at_start,
+                                "force": r.force, "own": r.own})
+
+    def _report_priming(self, outputs: Outputs) -> None:
+        """This step's priming message: every plan's state, tension and power, and what happened."""
+        plans = [
+            {
+                "plan": name,
+                "state": "stopped" if r.stopped else "ready" if r.ready else "running",
+                "created": r.tension.created,
+                "started": r.tension.started,
+                "tension": r.tension.value(self.tick),
+                "force": r.force,
+                "power": r.power(self.tick),
+                "own": r.own,
+            }
+            for name, r in self.plans.items()
+            if r.tension is not None and not r.stopped
+        ]
+        if plans or self.events:
+            outputs["priming"] = [{"plans": plans, "events": self.events}]
+        self.events = []
 
     def _stop(self, running: RunningPlan) -> None:
         """Stop a plan; what it estimated against what the experimenter shows goes to the memory of errors.
@@ -316,7 +438,7 @@ class SmsCore(Core):
         choice got out before this step is credited with the step's data (its state y and
         reward r now), and its Q updated (ch. 6).
         """
-        running = [r for r in self.plans.values() if not r.stopped]
+        running = [r for r in self.plans.values() if not r.stopped and not r.ready]
         if not running:
             return self._halt()
         if not self.dorsal:
@@ -324,6 +446,8 @@ class SmsCore(Core):
         outputs: Outputs = {}
         commands: list[dict[str, Any]] = []
         taken: dict[str, str] = {}  # line -> the module whose command got out on it
+        summed: dict[str, float] = {}  # motor of a declared line -> the commands of every plan on it, added up
+        adding: dict[str, list[str]] = {}  # declared line -> the plans' modules whose commands were added on it
         learning: list[dict[str, Any]] = []
         for r in running:
             arm = "arm" in r.plan.network.lines  # only the arm's moves need the estimated joints
@@ -345,6 +469,13 @@ class SmsCore(Core):
             if r.plan.network.learning:
                 learning.append(self._learn(r, credited, cued))
             for line, emission in result.out.items():
+                if emission is not None and line in r.plan.network.commands:  # a declared line: every plan adds
+                    adding.setdefault(line, []).append(f"{r.template}.{emission.module}")
+                    taken[line] = emission.module if len(adding[line]) == 1 else "+".join(adding[line])
+                    power = r.power(self.tick)
+                    for motor, value in r.plan.network.commands[line][emission.verb].items():
+                        summed[motor] = summed.get(motor, 0.0) + value * power
+                    continue
                 if emission is None or line in taken:
                     continue
                 taken[line] = emission.module
@@ -353,17 +484,25 @@ class SmsCore(Core):
                 elif line == "hand":
                     r.gripper = self._gripper(emission.verb, emission.args, r.gripper)
                     commands.append({"motor": "gripper", "value": r.gripper})
-                elif line in r.plan.network.commands:  # a declared line: the command's motor map
-                    motors = r.plan.network.commands[line][emission.verb]
-                    commands += [{"motor": motor, "value": value} for motor, value in motors.items()]
             r.finished = r.finished or "final" in result.found
             r.loaded = r.plan.memory.get("carried", 0.0) > 0.0
+        if any(r.own and r.finished for r in running):  # ch. 7: the behavior's plan arrived: the movement ends
+            return self._end_movement(running, outputs)
+        commands += [{"motor": motor, "value": float(value)} for motor, value in summed.items()]
         if commands:
             plan = ",".join(r.template for r in running)
             module = taken.get("arm") or next(iter(taken.values()))  # the arm's module, else the hand's
             outputs["motor"] = [{"commands": commands, "plan": plan, "module": module, "modules": taken}]
         if learning:
             outputs["learning"] = learning
+        return outputs
+
+    def _end_movement(self, running: list[RunningPlan], outputs: Outputs) -> Outputs:
+        """Every plan of the movement stops, and their motors are sent 0 (ch. 7)."""
+        for r in running:
+            r.stopped = True
+            self.events.append({"event": "ended", "plan": r.template, "tick": self.tick, "own": r.own})
+        outputs.update(self._halt())
         return outputs
 
     def _learn(self, running: RunningPlan, credited: dict[str, Any], cued: bool) -> dict[str, Any]:

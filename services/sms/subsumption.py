@@ -29,7 +29,10 @@ A network file (TOML, see ``networks/grip.toml``) declares a motor plan template
 - ``levels``: every module and node in one level, ordered bottom-up by priority; a node's
   higher input must not come from a lower level than its lower input;
 - ``expectation`` (optional): the plan's check points (see ``CodeletSpec``), its own record of
-  its progress (the SMS reads ``final``).
+  its progress (the SMS reads ``final``);
+- ``priming`` (optional, ch. 7): the target the template awaits when an expectation has
+  pre-selected it (see ``PrimingSpec``): ``cue``, a condition on the inputs, and ``bind``,
+  the command values its data specifies (``target_x = "places_ur_x"``).
 
 Each step of a motor plan (an MPT instance with its values bound) every module runs once
 on the same data, then the wires and nodes resolve, so each line gets at most one command:
@@ -197,6 +200,27 @@ class CodeletSpec:
 
 
 @dataclass(frozen=True)
+class PrimingSpec:
+    """The target a pre-selected template awaits (ch. 7): when it appears, a ready plan is specified.
+
+    ``cue`` is a condition on the network's inputs (the dorsal data: "a red stimulus at the
+    up-right place"); ``bind`` gives each command value it specifies an expression of the
+    inputs (the place's position), evaluated on the data of the cue's onset.
+    """
+
+    cue: Expression
+    bind: tuple[tuple[str, Expression], ...]
+
+    def fires(self, inputs: Mapping[str, float]) -> bool:
+        """Whether the awaited target is in the data."""
+        return self.cue.truth(inputs)
+
+    def values(self, inputs: Mapping[str, float]) -> dict[str, float]:
+        """The command values the data specifies."""
+        return {name: expr(inputs) for name, expr in self.bind}
+
+
+@dataclass(frozen=True)
 class Network:
     """A motor plan template: a subsumption network as loaded from its file."""
 
@@ -217,6 +241,17 @@ class Network:
     feeds: Mapping[str, str] = field(default_factory=dict)  # target -> source
     # a declared line -> its commands -> what each sends to the motors (motor -> value)
     commands: Mapping[str, Mapping[str, Mapping[str, float]]] = field(default_factory=dict)
+    priming: PrimingSpec | None = None  # the target it awaits when pre-selected (ch. 7)
+
+    def input_values(self, dorsal: Mapping[str, Any]) -> dict[str, float]:
+        """The inputs a step reads: the dorsal data, or each input's default while the stream has none."""
+        env: dict[str, float] = {}
+        for name, default in self.inputs.items():
+            value = dorsal.get(name)
+            if isinstance(value, bool):
+                value = 1.0 if value else 0.0
+            env[name] = float(value) if isinstance(value, (int, float)) and value == value else default
+        return env
 
     @property
     def learning(self) -> tuple[str, ...]:
@@ -347,6 +382,7 @@ _TOP = (
     "wires",
     "levels",
     "expectation",
+    "priming",
 )
 
 
@@ -419,6 +455,7 @@ def parse_network(text: str, source: str, vocabulary: Vocabulary) -> Network:
     expectation = None
     if "expectation" in data:
         expectation = _codelet(r, data["expectation"], known, taken)
+    priming = _priming(r, data["priming"], set(inputs), values) if "priming" in data else None
     wires, feeds = _wires(r, data["wires"], modules, nodes, lines)
     nodes, order = _resolve(r, modules, nodes, feeds, lines)
     levels = _levels(r, data["levels"], modules, nodes)
@@ -439,6 +476,7 @@ def parse_network(text: str, source: str, vocabulary: Vocabulary) -> Network:
         order=order,
         feeds=feeds,
         commands=commands,
+        priming=priming,
     )
     _check_priorities(r, network)
     return network
@@ -604,6 +642,20 @@ def _codelet(r: _Reader, spec: Any, known: set[str], taken: dict) -> CodeletSpec
     if not points:
         raise r.fail(f"{where}.points", "expected at least one check point")
     return CodeletSpec(variables, track, points)
+
+
+def _priming(r: _Reader, spec: Any, inputs: set[str], values: Mapping[str, float]) -> PrimingSpec:
+    """The ``[priming]`` table: the cue (on the inputs) and the values its data binds."""
+    where = "priming"
+    table = r.table(spec, where)
+    r.keys(table, where, ("cue", "bind", "doc"), ("cue",))
+    cue = r.expression(table["cue"], f"{where}.cue", inputs)
+    bind = []
+    for name, expr in r.table(table.get("bind", {}), f"{where}.bind").items():
+        if name not in values:
+            raise r.fail(f"{where}.bind.{name}", f"not a value of this template; values: {', '.join(values) or 'none'}")
+        bind.append((name, r.expression(expr, f"{where}.bind.{name}", inputs)))
+    return PrimingSpec(cue, tuple(bind))
 
 
 def _wire_list(r: _Reader, raw: Any) -> list[tuple[str, str, str, str]]:
@@ -825,12 +877,7 @@ class MotorPlan:
 
         Each call advances the memory by one step.
         """
-        env: dict[str, float] = {}
-        for name, default in self.network.inputs.items():
-            value = dorsal.get(name)
-            if isinstance(value, bool):
-                value = 1.0 if value else 0.0
-            env[name] = float(value) if isinstance(value, (int, float)) and value == value else default
+        env = self.network.input_values(dorsal)
         env.update(self.values)
         for name, expr in self.network.signals:
             env[name] = expr(env)

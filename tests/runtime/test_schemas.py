@@ -33,6 +33,7 @@ MINIMAL = {
     "learning": {"plan": "push", "mode": "random", "beta": 0.5, "cued": False, "choices": [], "updates": []},
     "estimate": {"frame_tick": 10, "plan": "lift", "estimation": "none", "eta": 1.0, "estimate": [0.1, 1.6, 1.4],
                  "hand": [0.26, 0.03], "moves": 0, "stopped": False},
+    "priming": {"plans": [], "events": []},
     "behavior": {"id": "b1", "scheme": "grip", "action": "grip", "bindings": {}, "activation": 0.0},
     "broadcast": {"coalition": {"codelet": "c", "nodes": [], "activation": 1.0}, "trigger": "threshold"},
     "expectation_codelet": {**CODELET, "points": [], "ends": []},
@@ -63,6 +64,11 @@ FULL = {
                  "hand": [0.26, 0.03], "moves": 12, "stopped": True,
                  "stop": {"moves": 12, "hand": [0.26, 0.03], "seen": 0.029, "error": 0.001,
                           "memory": {"n": 3, "s": 1, "type": 1}}},
+    "priming": {
+        "plans": [{"plan": "point_ur", "state": "running", "created": 5, "started": 200, "tension": 39.0,
+                   "force": 0.0, "power": 39.0, "own": False}],
+        "events": [{"event": "started", "plan": "point_ur", "tick": 200, "tension": 39.0, "force": 0.0, "own": False}],
+    },
     "behavior": {
         "id": "b1", "scheme": "grip", "action": "grip", "context": ["object_ahead"], "result": ["object_held"],
         "bindings": {"object": "cube", "width": 0.03, "soft": False}, "activation": 1,
@@ -97,6 +103,7 @@ BAD = {
                  "body/mode"),
     "estimate": ({"frame_tick": 10, "plan": "lift", "estimation": "ekf", "eta": 1.0, "estimate": [0.1, 1.6, 1.4],
                   "hand": [0.26, 0.03], "moves": 0, "stopped": False}, "body/estimation"),
+    "priming": ({"plans": [], "events": [{"event": "aimed", "plan": "point_ur", "tick": 3}]}, "body/events/0/event"),
     "behavior": ({**MINIMAL["behavior"], "activation": 1.5}, "body/activation"),
     "broadcast": ({"coalition": {"codelet": "c", "nodes": [{"id": "n"}], "activation": 1}, "trigger": "t"},
                   "body/coalition/nodes/0"),

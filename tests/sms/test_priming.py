@@ -1,0 +1,213 @@
+"""Motor priming with tension in the extended SMS (Dong 2016, ch. 7), on the core."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import jsonschema_rs
+import pytest
+
+from services.runtime import Message
+from services.sms.core import VOCABULARY, SmsCore, SmsParams
+from services.sms.priming import PrimingParams, Tension, TensionParams
+from services.sms.subsumption import NetworkError, parse_network
+
+ROOT = Path(__file__).resolve().parents[2]
+SCHEMA = jsonschema_rs.validator_for(json.loads((ROOT / "schemas" / "priming.json").read_text()))
+D = 0.1 / math.sqrt(2)  # the places' coordinates (m)
+TEMPLATES = {"point_ur": "point_ur", "point_dl": "point_dl"}
+
+
+def msg(body: dict, tick: int) -> Message:
+    return Message("test", 1, "test", 0, tick, body)
+
+
+def dorsal(finger: tuple[float, float] = (0.0, 0.0), **shown: float) -> dict[str, float]:
+    """A frame of the finger world as the dorsal stream carries it."""
+    values = {"finger_x": finger[0], "finger_y": finger[1], "display_fixation": 1.0,
+              "places_ur_x": D, "places_ur_y": D, "places_dl_x": -D, "places_dl_y": -D}
+    for colour in ("red", "green"):
+        for shape in ("disk", "ring"):
+            for place in ("ur", "dl"):
+                values[f"display_{colour}_{shape}_{place}"] = float(shown.get(f"{colour}_{shape}_{place}", 0.0))
+    return values
+
+
+def core(expected: tuple[str, ...] = ("point_ur", "point_dl"), **priming) -> SmsCore:
+    params = SmsParams(period=1, networks=["point_ur.toml", "point_dl.toml"], templates=TEMPLATES,
+                       priming=PrimingParams(expected=list(expected), **priming))
+    return SmsCore(params, 0)
+
+
+def step(sms: SmsCore, tick: int, frame: dict | None = None, action: str | None = None) -> dict:
+    inputs: dict[str, list[Message]] = {}
+    if frame is not None:
+        inputs["dorsal"] = [msg({"values": frame, "frame_tick": tick}, tick)]
+    if action is not None:
+        inputs["behavior"] = [msg({"action": action, "bindings": {}}, tick)]
+    out = sms.step(tick, inputs)
+    for body in out.get("priming", []):
+        SCHEMA.validate(body)
+    return out
+
+
+def forces(out: dict) -> dict[str, float]:
+    """The motor values of this step's commands (motor -> value)."""
+    return {c["motor"]: c["value"] for m in out.get("motor", []) for c in m["commands"]}
+
+
+# ----- tension ------------------------------------------------------------------------------
+def test_tension_is_zero_when_created_rises_while_waiting_and_falls_once_running():
+    t = Tension(TensionParams(rise=0.2, half_life=10.0), created=100)
+    assert t.value(100) == 0.0  # "set to 0 by default" when created
+    waiting = [t.value(k) for k in range(100, 160, 10)]
+    assert all(b > a for a, b in zip(waiting, waiting[1:], strict=False))  # rises while it waits
+    assert t.value(101) > t.value(100)  # observable even at 1 ms
+    t.start(150)
+    at_start = t.value(150)
+    assert at_start == pytest.approx(10.0)
+    running = [t.value(k) for k in range(150, 220, 10)]
+    assert all(b < a for a, b in zip(running, running[1:], strict=False))  # falls once it runs
+    assert t.value(151) < at_start
+    assert t.value(150 + 100) < 0.01 * at_start  # and quickly: gone within ten half-lives
+
+
+def test_tension_is_a_function_of_the_waiting_time():
+    early, late = Tension(TensionParams(), created=0), Tension(TensionParams(), created=30)
+    early.start(200)
+    late.start(200)
+    assert early.value(200) > late.value(200)  # the plan that waited longer has more
+    assert Tension(TensionParams(rise=1.0, limit=5.0), 0).value(100) == 5.0  # up to its limit
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [("rise", -1.0, "tension.rise"), ("half_life", 0.0, "tension.half_life"), ("force", -1.0, "force")],
+)
+def test_bad_priming_parameters_name_the_key(field, value, message):
+    kwargs = {"force": value} if field == "force" else {"tension": TensionParams(**{field: value})}
+    with pytest.raises(ValueError, match=f"priming.{message}"):
+        SmsParams(priming=PrimingParams(expected=["point_ur"], **kwargs)).check()
+
+
+def test_an_expected_template_needs_a_priming_table():
+    with pytest.raises(ValueError, match="priming.expected: 'push'"):
+        SmsCore(SmsParams(networks=["push.toml", "point_ur.toml"], priming=PrimingParams(expected=["push"])), 0)
+
+
+def test_a_priming_table_binding_no_value_names_the_key():
+    text = (ROOT / "services/sms/networks/point_ur.toml").read_text()
+    bad = text.replace('bind = { target_x = "places_ur_x"', 'bind = { aim = "places_ur_x"')
+    with pytest.raises(NetworkError, match=r"priming\.bind\.aim"):
+        parse_network(bad, "bad.toml", VOCABULARY)
+
+
+# ----- priming, starting, summing -------------------------------------------------------------
+def test_the_prime_specifies_a_ready_plan_before_any_behavior():
+    sms = core()
+    step(sms, 0, dorsal())
+    out = step(sms, 5, dorsal(red_disk_ur=1, green_disk_dl=1))
+    ready = sms.plans["point_ur"]
+    assert ready.ready and not ready.stopped
+    assert ready.plan.values["target_x"] == pytest.approx(D)  # specified from the data that primed it
+    assert "point_dl" not in sms.plans  # a green prime is not the awaited (red) target
+    assert "motor" not in out  # ready, not running: it sends nothing
+    (body,) = out["priming"]
+    assert body["events"][0] == {"event": "primed", "plan": "point_ur", "tick": 5, "frame_tick": 5}
+    later = step(sms, 40, dorsal())
+    assert later["priming"][0]["plans"][0]["tension"] > 0  # its tension rises while it waits
+
+
+def test_without_an_expectation_nothing_is_primed():
+    sms = core(expected=())
+    step(sms, 5, dorsal(red_disk_ur=1))
+    assert sms.plans == {}
+
+
+def test_the_behavior_starts_every_ready_plan_and_gives_its_own_the_force():
+    sms = core(force=1.5)
+    step(sms, 5, dorsal(red_disk_ur=1, green_disk_dl=1))  # prime: red up-right
+    step(sms, 15, dorsal())  # blank
+    step(sms, 25, dorsal(red_ring_dl=1, green_ring_ur=1))  # mask (inconsistent): red down-left
+    assert sms.plans["point_ur"].ready and sms.plans["point_dl"].ready
+    out = step(sms, 225, dorsal(red_ring_dl=1, green_ring_ur=1), action="point_dl")
+    ur, dl = sms.plans["point_ur"], sms.plans["point_dl"]
+    assert not ur.ready and not dl.ready  # both started
+    assert dl.own and dl.force == 1.5 and ur.force == 0.0
+    assert ur.tension.at_start > dl.tension.at_start  # the prime's plan waited longer
+    started = [e for e in out["priming"][0]["events"] if e["event"] == "started"]
+    assert {e["plan"] for e in started} == {"point_ur", "point_dl"}
+    f = forces(out)
+    assert f["force_ur"] == pytest.approx(ur.tension.at_start)  # the tension's force
+    assert f["force_dl"] == pytest.approx(dl.tension.at_start + 1.5)  # plus the behavior's
+
+
+def test_forces_of_plans_on_one_motor_add_up():
+    """Two plans of one motor: a network whose command drives force_ur, twice."""
+    sms = core()
+    text = (ROOT / "services/sms/networks/point_dl.toml").read_text().replace('force_dl = 1.0', 'force_ur = 0.5')
+    sms.networks["point_dl"] = parse_network(text, "twin.toml", VOCABULARY)
+    step(sms, 5, dorsal(red_disk_ur=1))
+    step(sms, 25, dorsal(red_ring_dl=1))
+    out = step(sms, 200, dorsal(red_ring_dl=1), action="point_dl")
+    ur, dl = sms.plans["point_ur"], sms.plans["point_dl"]
+    expected = ur.power(200) * 1.0 + dl.power(200) * 0.5
+    (command,) = [c for m in out["motor"] for c in m["commands"] if c["motor"] == "force_ur"]
+    assert command["value"] == pytest.approx(expected)
+    assert out["motor"][0]["modules"]["finger"] == "point_ur.reach+point_dl.reach"
+
+
+def test_the_tension_force_dies_away_and_the_behaviors_lasts():
+    sms = core(force=1.5, tension=TensionParams(rise=0.2, half_life=10.0))
+    step(sms, 5, dorsal(red_disk_ur=1))
+    step(sms, 25, dorsal(red_ring_dl=1))
+    first = forces(step(sms, 200, dorsal(red_ring_dl=1), action="point_dl"))
+    later = forces(step(sms, 300, dorsal((-0.02, -0.02), red_ring_dl=1)))
+    assert first["force_ur"] > 30 and later["force_ur"] < 0.05  # the prime's plan: tension only, gone
+    assert later["force_dl"] == pytest.approx(1.5, abs=0.05)  # the behavior's force stays
+
+
+def test_the_movement_ends_when_the_behaviors_plan_arrives():
+    sms = core()
+    step(sms, 5, dorsal(red_disk_ur=1))
+    step(sms, 25, dorsal(red_ring_ur=1))  # consistent: the same place, no second plan
+    assert list(sms.plans) == ["point_ur"]
+    step(sms, 200, dorsal(red_ring_ur=1), action="point_ur")
+    out = step(sms, 400, dorsal((D - 0.005, D - 0.005), red_ring_ur=1))  # within 10 mm
+    assert forces(out) == {"force_ur": 0.0}
+    assert sms.plans["point_ur"].stopped
+    assert [e["event"] for e in out["priming"][0]["events"]] == ["ended"]
+    again = step(sms, 405, dorsal((D - 0.005, D - 0.005), red_ring_ur=1), action="point_ur")
+    assert forces(again) == {"force_ur": 0.0}  # a late duplicate of the behavior: a fresh plan, there at once
+    assert sms.plans["point_ur"].stopped
+
+
+def test_a_behavior_during_a_movement_changes_nothing_and_cues_during_it_prime_nothing():
+    sms = core()
+    step(sms, 5, dorsal(red_disk_ur=1))
+    step(sms, 200, dorsal(red_disk_ur=1), action="point_ur")
+    step(sms, 210, dorsal(red_ring_dl=1))  # a cue onset while moving
+    assert "point_dl" not in sms.plans
+    before = sms.plans["point_ur"]
+    step(sms, 220, dorsal(), action="point_dl")
+    assert sms.plans["point_ur"] is before and "point_dl" not in sms.plans
+
+
+def test_the_original_sms_specifies_at_the_behavior_and_ignores_the_prime():
+    """Chapter 7's failure of the original SMS: the prime does not reach action execution."""
+    outs = {}
+    for name, prime in (("consistent", "red_disk_ur"), ("inconsistent", "red_disk_dl"), ("control", None)):
+        sms = core(expected=())
+        step(sms, 5, dorsal(**({prime: 1} if prime else {})))
+        outs[name] = forces(step(sms, 200, dorsal(red_ring_ur=1), action="point_ur"))
+    assert outs["consistent"] == outs["inconsistent"] == outs["control"] == {"force_ur": 1.5}  # the behavior's force
+
+
+def test_a_ready_plan_no_behavior_starts_is_given_up():
+    sms = core(wait_limit=100)
+    step(sms, 5, dorsal(red_disk_ur=1))
+    out = step(sms, 200, dorsal())
+    assert "point_ur" not in sms.plans
+    assert out["priming"][0]["events"][0]["event"] == "given_up"

@@ -17,10 +17,22 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from services.runtime.core import Core, ModuleParams
-from sim.experimenter import STOP, LiftProtocol, LiftTrials, PushTrials, Stimulus, TrialProtocol, Trials, stimuli_at
+from sim.experimenter import (
+    STOP,
+    LiftProtocol,
+    LiftTrials,
+    PrimingProtocol,
+    PrimingTrials,
+    PushTrials,
+    Stimulus,
+    TrialProtocol,
+    Trials,
+    stimuli_at,
+)
+from sim.finger_world import FingerWorld
 from sim.kinematics import ik_hand_down
 from sim.push_world import PushWorld, StuckSensor
-from sim.sensors import PUSH_GROUPS, SensorPipeline, SensorSuite
+from sim.sensors import FINGER_GROUPS, PUSH_GROUPS, SensorPipeline, SensorSuite
 from sim.world import WORLD_VARIANTS, WORLDS_DIR, ArmDrive, ArmGeometry, GripWorld, ObjectOverrides
 
 # Home pose: fingertips at x = 0.18 m, 0.10 m above the floor, 0.08 m behind
@@ -30,10 +42,17 @@ from sim.world import WORLD_VARIANTS, WORLDS_DIR, ArmDrive, ArmGeometry, GripWor
 _HOME_JOINT1 = 0.1248
 _HOME_JOINT3 = 1.2404
 
-#: The robots a world may hold: chapter 4-5's arm (``GripWorld``), chapter 6's wheeled robot (``PushWorld``).
-ROBOTS: tuple[str, str] = ("arm", "wheeled")
+#: The robots a world may hold: chapter 4-5's arm (``GripWorld``), chapter 6's wheeled robot (``PushWorld``),
+#: chapter 7's pointing finger (``FingerWorld``).
+ROBOTS: tuple[str, ...] = ("arm", "wheeled", "finger")
 #: The wheeled robot's worlds in sim/worlds.
 WHEELED_WORLDS: tuple[str, ...] = ("push.xml",)
+#: The finger's worlds in sim/worlds.
+FINGER_WORLDS: tuple[str, ...] = ("point.xml",)
+#: Each robot but the arm and its worlds (the arm has every other world of sim/worlds).
+ROBOT_WORLDS: dict[str, tuple[str, ...]] = {"wheeled": WHEELED_WORLDS, "finger": FINGER_WORLDS}
+#: The trials only one robot can run: the field whose ``enabled`` declares them, and that robot.
+ROBOT_TRIALS: tuple[tuple[str, str], ...] = (("push", "wheeled"), ("priming", "finger"))
 
 
 @dataclass(frozen=True)
@@ -77,10 +96,12 @@ class SimParams(ModuleParams):
     driven (position servos, or velocity servos for the lift world).
     sensors: noise and delay per sensor group (default exact, immediate).
     lift: chapter 5's lift trials (off by default).
-    robot: which robot the world holds, "arm" (chapter 4-5, the grip worlds) or "wheeled"
-    (chapter 6, ``world = "push.xml"``); declared, so a scenario says which body its mind
-    has and the parameters that only mean something for the other robot are rejected up
-    front. push: chapter 6's box-pushing trials (wheeled robot only, off by default).
+    robot: which robot the world holds, "arm" (chapter 4-5, the grip worlds), "wheeled"
+    (chapter 6, ``world = "push.xml"``) or "finger" (chapter 7, ``world = "point.xml"``);
+    declared, so a scenario says which body its mind has and the parameters that only mean
+    something for another robot are rejected up front.
+    push: chapter 6's box-pushing trials (wheeled robot only, off by default).
+    priming: chapter 7's finger-pointing trials (robot "finger", ``world = "point.xml"``, off by default).
     period/phase (from ModuleParams) stay 1/0: the physics steps every tick.
     """
 
@@ -94,8 +115,9 @@ class SimParams(ModuleParams):
     take_away_at: int = -1  # tick the experimenter takes the object away (-1: never), e.g. once the grip began
     arm: ArmDrive = ArmDrive()  # joint1-3's drive: position servos (default) or velocity servos, gravity compensation
     lift: LiftTrials = LiftTrials()  # chapter 5's lift trials: start pose, masses, stop times, feedback
-    robot: str = "arm"  # "arm" (grip and lift worlds, GripWorld) or "wheeled" (push.xml, PushWorld)
+    robot: str = "arm"  # "arm" (grip and lift worlds, GripWorld), "wheeled" (push.xml) or "finger" (point.xml)
     push: PushTrials = PushTrials()  # chapter 6's box-pushing trials: the world put back every steps x step_ticks
+    priming: PrimingTrials = PrimingTrials()  # chapter 7's finger-pointing trials: fixation, primes, blank, masks
 
     def check(self) -> None:
         """Reject parameters that would not run, naming the field."""
@@ -111,7 +133,7 @@ class SimParams(ModuleParams):
         for stimulus in self.stimuli:
             stimulus.check()
         self.trials.check()
-        for name in ("arm", "lift", "push"):
+        for name in ("arm", "lift", "push", "priming"):
             try:
                 getattr(self, name).check()
             except ValueError as exc:
@@ -126,13 +148,16 @@ class SimParams(ModuleParams):
         """The world and the parameters fit the declared robot."""
         if self.robot not in ROBOTS:
             raise ValueError(f"robot: expected one of {', '.join(ROBOTS)}, got {self.robot!r}")
-        wheeled = self.robot == "wheeled"
-        if wheeled != (self.world in WHEELED_WORLDS):
-            expected = ", ".join(WHEELED_WORLDS) if wheeled else "a grip world (not " + ", ".join(WHEELED_WORLDS) + ")"
+        own = ROBOT_WORLDS.get(self.robot)
+        others = [w for worlds in ROBOT_WORLDS.values() for w in worlds]
+        fits = self.world in own if own is not None else self.world not in others
+        if not fits:
+            expected = ", ".join(own) if own is not None else "a grip world (not " + ", ".join(others) + ")"
             raise ValueError(f"world: expected {expected} for robot {self.robot!r}, got {self.world!r}")
-        if not wheeled:
-            if self.push.enabled:
-                raise ValueError("push.enabled: expected robot \"wheeled\": box-pushing trials need the push world")
+        for name, robot in ROBOT_TRIALS:
+            if getattr(self, name).enabled and self.robot != robot:
+                raise ValueError(f"{name}.enabled: expected robot \"{robot}\": these trials need its world")
+        if own is None:
             return
         arm_only = {
             "home": self.home != HomePose(),
@@ -144,7 +169,7 @@ class SimParams(ModuleParams):
         }
         for name, declared in arm_only.items():
             if declared:
-                raise ValueError(f"{name}: expected the default for robot \"wheeled\": it only applies to the arm")
+                raise ValueError(f"{name}: expected the default for robot {self.robot!r}: it only applies to the arm")
 
 
 def _body(message: Any) -> Mapping[str, Any]:
@@ -176,8 +201,12 @@ class SimCore(Core):
         super().__init__(params, seed)
         self.rejected: list[str] = []  # commands the robot has no motor for, dropped (most recent last)
         self._wheeled = params.robot == "wheeled"
+        self._priming: PrimingProtocol | None = None  # the finger's experimenter (robot "finger" only)
         if self._wheeled:
             self._init_wheeled(params)
+            return
+        if params.robot == "finger":
+            self._init_finger(params)
             return
         self.world = GripWorld(WORLDS_DIR / params.world, params.objects, params.arm)
         lift = params.lift
@@ -198,6 +227,17 @@ class SimCore(Core):
         self._stuck = StuckSensor()
         self._next_tick = 0
 
+    def _init_finger(self, params: SimParams) -> None:
+        """Chapter 7's world: the finger at rest at the fixation, the experimenter's trials scheduled.
+
+        With side "random" the trials' targets are drawn from the core's rng here, before any noise.
+        """
+        self.world = FingerWorld(WORLDS_DIR / params.world, params.priming.arrival)
+        self._lift_pose = None
+        self._pipeline = SensorPipeline(params.sensors, self.rng, FINGER_GROUPS)
+        self._priming = PrimingProtocol(params.priming, self.rng)
+        self._next_tick = 0
+
     @property
     def geometry(self) -> dict[str, Any]:
         """Arm dimensions read from the model (JSON-like), for the SMS."""
@@ -214,6 +254,8 @@ class SimCore(Core):
             raise ValueError(f"tick {tick} already simulated (next is {self._next_tick})")
         if self._wheeled:
             return self._step_wheeled(tick, inputs)
+        if self._priming is not None:
+            return self._step_finger(tick, inputs)
         while self._next_tick < tick:
             self._begin_tick(self._next_tick)
             self._physics_step()
@@ -277,6 +319,55 @@ class SimCore(Core):
         truth["trial"] = push.trial_at(tick)
         return {"sensors": [frame], "truth": [truth]}
 
+    def _step_finger(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, list[dict[str, Any]]]:
+        """``step`` for the finger world: the experimenter's part of the tick, the commands, one physics step.
+
+        The frame holds the finger and the display (noise and delay as declared) and the places
+        (exact constants); the truth the trial, the finger's state, its distance to the target
+        and the forces.
+        """
+        while self._next_tick < tick:
+            self._begin_finger(self._next_tick)
+            self._physics_step()
+        self._begin_finger(tick)
+        frame = self._apply_and_step(tick, inputs)
+        if frame is None:
+            return {}
+        frame["places"] = self.world.places()
+        shown = stimuli_at(self.params.stimuli, tick)
+        if shown:
+            frame["stimuli"] = shown
+        protocol = self._priming
+        assert protocol is not None
+        truth = protocol.truth(tick)
+        truth.update(self.world.truth())
+        truth["distance"] = self.world.distance(protocol.target) if protocol.target is not None else None
+        return {"sensors": [frame], "truth": [truth]}
+
+    def _begin_finger(self, tick: int) -> None:
+        """The experimenter's part of a tick, before its commands: a trial may start, the screen shows the phase.
+
+        At a trial's start the finger goes back to the fixation at rest, its forces 0; the
+        agent's commands of that tick then apply.
+        """
+        protocol = self._priming
+        assert protocol is not None
+        if protocol.begin(tick):
+            self.world.restart()
+        self.world.show(protocol.shown(tick))
+
+    def _end_on_arrival(self, tick: int) -> None:
+        """After ``tick``'s physics step: a finger within the arrival radius of the target ends the masks' trial.
+
+        Checked after every physics step, sensing tick or not; the screen then shows only the fixation.
+        """
+        protocol = self._priming
+        if protocol is None or not protocol.awaits_arrival(tick) or protocol.target is None:
+            return
+        if self.world.distance(protocol.target) <= protocol.priming.arrival:
+            protocol.arrive(tick)
+            self.world.show(protocol.shown(tick))
+
     def _truth(self) -> dict[str, Any]:
         """The world's ground truth with the exact joint angles and the fingertips' midpoint.
 
@@ -321,8 +412,10 @@ class SimCore(Core):
         )
 
     def _physics_step(self) -> None:
-        """One physics step, feeding the delay buffers when they need it."""
+        """One physics step, then the finger's arrival (before any reading), then the delay buffers if they need it."""
         self.world.step()
+        if self._priming is not None:
+            self._end_on_arrival(self._next_tick)
         self._next_tick += 1
         if self._pipeline.needs_every_tick:
             self._pipeline.observe(self.world.sensors())

@@ -13,6 +13,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -224,3 +227,163 @@ class PushTrials:
     def starts_at(self, tick: int) -> bool:
         """True when a new trial (not the first) starts at ``tick``: the world is put back."""
         return self.enabled and tick > 0 and tick % self.ticks == 0
+
+
+#: Where the red target is, trial by trial: alternating ur, dl, ur, ...; always one place; or drawn.
+SIDES: tuple[str, ...] = ("alternate", "ur", "dl", "random")
+#: The phases of a priming trial, and "tail" between trials (and before the first), "done" after the last.
+PHASES: tuple[str, ...] = ("fixation", "prime", "blank", "mask", "tail", "done")
+
+
+@dataclass(frozen=True)
+class PrimingTrials:
+    """Chapter 7's finger-pointing trials (Schmidt 2002): fixation, primes, blank, masks.
+
+    Trial k starts at T_k (T_0 = ``first``): the finger is put back at the fixation at rest,
+    its forces 0 (the agent's commands of that tick then apply). The fixation point is shown
+    throughout; the primes (a red and a green disk, the red at the prime's place) from
+    T_k + ``fixation`` for ``prime`` ticks; then ``blank`` ticks of nothing else; the masks (a
+    red and a green ring, the red at the target) from M = T_k + fixation + prime + blank until
+    the finger is within ``arrival`` of the target (checked after every physics step) or
+    M + ``timeout``. Consistent: the red prime is at the target; inconsistent: at the other
+    place. The trial ends there; ``tail`` ticks later (T_{k+1}) the next one starts. After the
+    last trial's tail the screen shows only the fixation, and nothing more happens.
+    """
+
+    enabled: bool = False  # true: the experimenter runs priming trials (robot "finger")
+    trials: int = 1  # how many trials in this run
+    blank: int = 0  # ticks between the primes' offset and the masks' onset (the chapter: 0-50 in steps of 10)
+    consistent: bool = True  # true: the red prime at the target (the red mask's place); false: at the other place
+    fixation: int = 200  # ticks a trial starts with, only the fixation point shown
+    prime: int = 10  # ticks the primes are shown (the chapter: 10 ms)
+    timeout: int = 1500  # ticks from the masks' onset after which a trial ends even without arrival
+    tail: int = 200  # ticks from a trial's end to the next one's start, only the fixation shown
+    arrival: float = 0.010  # m: the finger has arrived when its distance to the target is at most this (10 mm)
+    first: int = 0  # tick the first trial starts
+    side: str = "alternate"  # the target's place: "alternate" (ur, dl, ur, ...), "ur", "dl" or "random" (seeded)
+
+    def check(self) -> None:
+        """Reject schedules that would not run, naming the field."""
+        for name in ("enabled", "consistent"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}: expected true or false, got {getattr(self, name)!r}")
+        for name, least in (("trials", 1), ("blank", 0), ("fixation", 0), ("prime", 1), ("timeout", 1),
+                            ("tail", 1), ("first", 0)):  # fmt: skip
+            value = getattr(self, name)
+            if not (_is_int(value) and value >= least):
+                raise ValueError(f"{name}: expected an integer >= {least}, got {value!r}")
+        if not (isinstance(self.arrival, int | float) and math.isfinite(self.arrival) and self.arrival > 0.0):
+            raise ValueError(f"arrival: expected a number > 0 (m), got {self.arrival!r}")
+        if self.side not in SIDES:
+            raise ValueError(f"side: expected one of {', '.join(SIDES)}, got {self.side!r}")
+
+    def targets(self, rng: np.random.Generator) -> list[str]:
+        """The target's place in each trial ("ur" or "dl"); "random" draws them all from ``rng``, once."""
+        if self.side == "random":
+            return ["ur" if bit else "dl" for bit in rng.integers(0, 2, size=self.trials).tolist()]
+        if self.side == "alternate":
+            return ["ur" if k % 2 == 0 else "dl" for k in range(self.trials)]
+        return [self.side] * self.trials
+
+
+def _opposite(place: str) -> str:
+    """The place across the fixation from ``place``."""
+    return "dl" if place == "ur" else "ur"
+
+
+class PrimingProtocol:
+    """Where the priming trials stand: told every simulated tick, in order, by ``begin``, and ``arrive``.
+
+    ``begin(tick)`` before the tick's commands (a trial may start, a mask time out);
+    ``awaits_arrival(tick)`` / ``arrive(tick)`` after its physics step (the masks are shown and
+    the finger reached the target: the trial ends at that tick). Before ``first`` no trial
+    has started (``index`` -1, phase "tail", no target).
+    """
+
+    def __init__(self, priming: PrimingTrials, rng: np.random.Generator) -> None:
+        """The schedule of ``priming``; with side "random" the targets are drawn from ``rng`` here, once."""
+        self.priming = priming
+        self._targets = priming.targets(rng) if priming.enabled else []
+        self.index = -1  # the current trial, -1 before the first
+        self.start = -1  # T_index
+        self.prime_onset = -1
+        self.mask_onset = -1
+        self.arrived = -1  # the tick the finger arrived in the current trial, -1 if it has not
+        self.ended = -1  # the tick the current trial ended, -1 while it runs
+        self.next_start = priming.first if priming.enabled else -1  # T_{index+1}
+        self.target: str | None = None  # the red mask's place in the current trial
+        self.prime_place: str | None = None  # the red prime's place in the current trial
+
+    def begin(self, tick: int) -> bool:
+        """Called at the start of every simulated tick; True when a trial starts at ``tick``.
+
+        Then the caller puts the finger back at the fixation at rest, its forces 0. A mask
+        shown for ``timeout`` ticks ends its trial at this tick.
+        """
+        p = self.priming
+        if self.index >= 0 and self.ended < 0 and tick >= self.mask_onset + p.timeout:
+            self._end(tick)
+        if tick != self.next_start or self.index + 1 >= p.trials:
+            return False
+        self.index += 1
+        self.start = tick
+        self.prime_onset = tick + p.fixation
+        self.mask_onset = self.prime_onset + p.prime + p.blank
+        self.arrived = self.ended = self.next_start = -1
+        self.target = self._targets[self.index]
+        self.prime_place = self.target if p.consistent else _opposite(self.target)
+        return True
+
+    def awaits_arrival(self, tick: int) -> bool:
+        """True while the masks are shown at ``tick``: an arrival of the finger would end the trial."""
+        return self.index >= 0 and self.ended < 0 and tick >= self.mask_onset
+
+    def arrive(self, tick: int) -> None:
+        """The finger is within ``arrival`` of the target after ``tick``'s physics step: the trial ends at ``tick``."""
+        self.arrived = tick
+        self._end(tick)
+
+    def _end(self, tick: int) -> None:
+        self.ended = tick
+        self.next_start = tick + self.priming.tail
+
+    def phase(self, tick: int) -> str:
+        """The phase at ``tick`` (one of ``PHASES``), after the tick's physics step."""
+        if self.index < 0:
+            return "tail"
+        if tick < self.prime_onset:
+            return "fixation"
+        if tick < self.prime_onset + self.priming.prime:
+            return "prime"
+        if tick < self.mask_onset:
+            return "blank"
+        if self.ended < 0 or tick < self.ended:
+            return "mask"
+        if tick < self.next_start or self.index + 1 < self.priming.trials:
+            return "tail"
+        return "done"
+
+    def shown(self, tick: int) -> list[str]:
+        """What the screen shows at ``tick``: the fixation point, and the primes or the masks in their phases."""
+        phase = self.phase(tick)
+        if phase == "prime" and self.prime_place is not None:
+            return ["fixation", f"red_disk_{self.prime_place}", f"green_disk_{_opposite(self.prime_place)}"]
+        if phase == "mask" and self.target is not None:
+            return ["fixation", f"red_ring_{self.target}", f"green_ring_{_opposite(self.target)}"]
+        return ["fixation"]
+
+    def truth(self, tick: int) -> dict[str, Any]:
+        """The trial's part of the ground truth at ``tick``."""
+        return {
+            "trial": self.index,
+            "phase": self.phase(tick),
+            "blank": self.priming.blank,
+            "consistent": self.priming.consistent,
+            "target": self.target,
+            "prime_place": self.prime_place,
+            "trial_start": self.start,
+            "prime_onset": self.prime_onset,
+            "mask_onset": self.mask_onset,
+            "arrived": self.arrived,
+            "ended": self.ended,
+        }

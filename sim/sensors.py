@@ -22,14 +22,17 @@ import numpy as np
 GROUPS: tuple[str, ...] = ("joints", "aperture", "wrist_force", "touch", "beam", "ir", "vision")
 #: The wheeled robot's groups, the top-level keys of ``PushWorld.sensors()`` (chapter 6).
 PUSH_GROUPS: tuple[str, ...] = ("distance", "bump")
+#: The finger world's groups, the top-level keys of ``FingerWorld.sensors()`` (chapter 7); its
+#: places are exact constants ``SimCore`` adds to the frame, outside the pipeline.
+FINGER_GROUPS: tuple[str, ...] = ("finger", "display")
 #: Every group a world may report.
-ALL_GROUPS: tuple[str, ...] = GROUPS + PUSH_GROUPS
+ALL_GROUPS: tuple[str, ...] = GROUPS + PUSH_GROUPS + FINGER_GROUPS
 #: Groups whose readings cannot be negative (noise is clipped at 0).
 NON_NEGATIVE: frozenset[str] = frozenset({"aperture", "touch", "beam", "ir", "vision", "distance"})
 #: Groups where -1 means "nothing in range" and is passed through untouched.
 RANGE_GROUPS: frozenset[str] = frozenset({"beam", "ir", "distance"})
 #: Switches (0 or 1): they may be delayed but not made noisy.
-SWITCHES: frozenset[str] = frozenset({"bump"})
+SWITCHES: frozenset[str] = frozenset({"bump", "display"})
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,8 @@ class SensorSuite:
     vision: SensorSpec = SensorSpec()  # object size and distance, m
     distance: SensorSpec = SensorSpec()  # the wheeled robot's distance sensors, m
     bump: SensorSpec = SensorSpec()  # the wheeled robot's bump sensor (0/1): delay only
+    finger: SensorSpec = SensorSpec()  # the finger's position on the screen (chapter 7), m
+    display: SensorSpec = SensorSpec()  # what the screen shows (chapter 7), switches 0/1: delay only
 
     def spec(self, group: str) -> SensorSpec:
         """The spec of ``group`` (KeyError for an unknown group)."""

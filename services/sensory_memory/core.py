@@ -230,7 +230,7 @@ def dorsal_values(frame: dict[str, Any]) -> dict[str, float]:
         out["wrist_force"] = _magnitude(force)
         for axis, value in zip(("wrist_fx", "wrist_fy", "wrist_fz"), force, strict=False):
             out[axis] = _number(value)
-    for group in ("touch", "ir", "distance"):
+    for group in ("touch", "ir", "distance", "finger", "display", "places"):  # the finger's groups: chapter 7
         for name, value in (frame.get(group) or {}).items():
             out[f"{group}_{name}"] = _number(value)
     for name in ("bump", "stuck"):  # the push robot's switches (chapter 6)

@@ -198,11 +198,11 @@ class SmsCore(Core):
             fresh = True
             if "object_width" in self.dorsal:
                 self.width_tick = self.frame_tick
+            if self.params.priming.enabled:  # every frame may prime: a 10 ms prime is in one or two of them
+                self._prime()
         if fresh:  # estimate the newest frame before anything acts on it
             for r in self.plans.values():
                 self._estimate(r, self._sensed())
-            if self.params.priming.enabled:
-                self._prime()
         for message in inputs.get("behavior", []):
             self._select(message.body)
         cued = bool(inputs.get("broadcast"))  # a conscious broadcast arrived: it cues the reward updates
@@ -300,14 +300,22 @@ class SmsCore(Core):
         """The selected behavior starts every ready plan and gives its own plan the specified force.
 
         With no ready plan of its own template (nothing primed it, as always in the original
-        SMS) the behavior's plan is specified now and starts at once, with no tension; a behavior
-        arriving while a movement runs changes nothing.
+        SMS) the behavior's plan is specified now from the target in view and starts at once,
+        with no tension; with the target not in view (the template's cue does not hold) there is
+        nothing to specify it from, and the behavior is not executed. A behavior arriving while a
+        movement runs changes nothing.
         """
         if any(not r.ready and not r.stopped for r in self.plans.values()):
             return  # already executing
         own = self.plans.get(template)
         if own is None or not own.ready:
-            own = self._primed_plan(template, self.networks[template].input_values(self.dorsal), False, behavior)
+            network = self.networks[template]
+            inputs = network.input_values(self.dorsal)
+            assert network.priming is not None
+            if not network.priming.fires(inputs):
+                self.events.append({"event": "unspecified", "plan": template, "tick": self.tick})
+                return
+            own = self._primed_plan(template, inputs, False, behavior)
             self.plans[template] = own
         own.behavior = dict(behavior)
         own.own = True

@@ -211,3 +211,20 @@ def test_a_ready_plan_no_behavior_starts_is_given_up():
     out = step(sms, 200, dorsal())
     assert "point_ur" not in sms.plans
     assert out["priming"][0]["events"][0]["event"] == "given_up"
+
+
+def test_a_behavior_whose_target_is_not_in_view_is_not_executed():
+    """A late behavior of the last trial, arriving at the next one's fixation, has nothing to point at."""
+    sms = core()
+    out = step(sms, 100, dorsal(), action="point_dl")
+    assert sms.plans == {} and "motor" not in out
+    assert out["priming"][0]["events"] == [{"event": "unspecified", "plan": "point_dl", "tick": 100}]
+
+
+def test_every_frame_may_prime_even_two_in_one_step():
+    """Frames that arrive together (realtime pacing) are each read: a 10 ms prime is not missed."""
+    sms = core()
+    frames = [msg({"values": dorsal(red_disk_ur=1), "frame_tick": 5}, 5),
+              msg({"values": dorsal(), "frame_tick": 10}, 10)]
+    sms.step(12, {"dorsal": frames})
+    assert sms.plans["point_ur"].ready

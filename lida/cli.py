@@ -78,14 +78,32 @@ def _positive(text: str) -> int:
     return value
 
 
+def _rate(text: str) -> float:
+    """An argparse type: a rate above 0 (simulated seconds per wall second)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a number above 0, got {text!r}")
+    return value
+
+
 def _experiment(args: argparse.Namespace) -> int:
-    from .experiments import grip, lift, push
+    from .experiments import grip, lift, priming, push
 
     out = Path(args.out or f"out/{args.name}{'-quick' if args.quick else ''}")
     if args.name != "lift" and (args.blocks is not None or args.repetitions is not None):
         raise SystemExit("lida experiment: --blocks and --repetitions are the lift experiment's")
     if args.name != "push" and args.seeds is not None:
         raise SystemExit("lida experiment: --seeds is the push experiment's")
+    given = [f"--{k.replace('_', '-')}" for k in ("trials", "control_trials", "rate", "pacing") if getattr(args, k)]
+    if args.name != "priming" and given:
+        raise SystemExit(f"lida experiment: {', '.join(given)} belong to the priming experiment")
+    if args.name == "priming":
+        pacings = None if args.pacing in (None, "both") else (args.pacing,)
+        return priming.main(out, args.quick, args.seed, args.port, args.replot, args.trials, args.control_trials,
+                            args.rate, pacings)
     if args.name == "lift":
         return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions)
     if args.name == "push":
@@ -157,9 +175,9 @@ def parser() -> argparse.ArgumentParser:
     experiment = sub.add_parser("experiment", help="rerun a chapter's experiments on the live mind: figures and tables")
     experiment.add_argument(
         "name",
-        choices=["grip", "lift", "push"],
+        choices=["grip", "lift", "push", "priming"],
         help="grip: chapter 4 (Fig. 12-15, robustness); lift: chapter 5 (Fig. 19, 20);"
-        " push: chapter 6 (Fig. 24, Table 3)",
+        " push: chapter 6 (Fig. 24, Table 3); priming: chapter 7 (Table 4, Fig. 28, Table 5)",
     )
     experiment.add_argument("--quick", action="store_true", help="a reduced size (what CI runs)")
     experiment.add_argument("--out", help="output folder (default out/<name>)")
@@ -172,6 +190,16 @@ def parser() -> argparse.ArgumentParser:
     )
     experiment.add_argument("--seeds", type=_positive, help="push: agents per condition (default 3; --quick 1)")
     experiment.add_argument("--jobs", type=_positive, default=1, help="push: minds run at once (2 suit two cores)")
+    experiment.add_argument(
+        "--trials", type=_positive, help="priming: realtime trials per configuration (default 1000; --quick 4)"
+    )
+    experiment.add_argument(
+        "--control-trials", type=_positive, help="priming: lockstep control trials per configuration (default 100)"
+    )
+    experiment.add_argument("--rate", type=_rate, help="priming: LIDA_RATE of the realtime runs (default 1)")
+    experiment.add_argument(
+        "--pacing", choices=["realtime", "lockstep", "both"], help="priming: which pacings to run (default both)"
+    )
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")
     params.add_argument("module", nargs="?", help="only this module")

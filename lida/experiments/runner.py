@@ -37,6 +37,7 @@ class Condition:
     seed: int = 0
     base: str = "grip"
     pacing: str = "lockstep"
+    rate: float = 1.0  # realtime pacing: simulated seconds per wall second (LIDA_RATE)
 
 
 @dataclass
@@ -74,6 +75,7 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
     env.update(
         LIDA_SCENARIO=str(scenario),
         LIDA_PACING=condition.pacing,
+        LIDA_RATE=repr(condition.rate),
         LIDA_TICKS=str(condition.ticks),
         LIDA_SEED=str(condition.seed),
         LIDA_RECORDING=str(recording),
@@ -92,24 +94,43 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
         if finished(recording):
             return Run(condition, recording, time.monotonic() - start, proc.returncode)
         # honcho kills a process 5 s after SIGTERM: on a loaded machine the recorder may not have written
-        # its backlog by then. The run is deterministic (lockstep, seeded), so it is run again.
+        # its backlog by then. The run is seeded (and in lockstep deterministic), so it is run again.
         print(f"(the recorder did not finish {recording.name}: running it again)", end=" ", flush=True)
     raise RunFailed(f"condition {condition.name}: the recording was left unfinished {ATTEMPTS} times; see {log}")
 
 
-def run_all(conditions: Iterable[Condition], out: Path, port: int = 7600, jobs: int = 1) -> list[Run]:
-    """Run conditions, `jobs` at a time (each on its own block of ports), printing progress; in order."""
+def run_all(
+    conditions: Iterable[Condition], out: Path, port: int = 7600, jobs: int = 1, resume: bool = False
+) -> list[Run]:
+    """Run conditions, `jobs` at a time (each on its own block of ports), printing progress; in order.
+
+    `resume`: a condition whose recording an earlier call finished is not run again (an interrupted
+    experiment goes on where it stopped).
+    """
     conditions = list(conditions)
+    done = {c.name: r for c, r in zip(conditions, _finished_runs(conditions, out), strict=True) if r} if resume else {}
+    if done:
+        print(f"{len(done)} of {len(conditions)} conditions already run in {out}: not run again", flush=True)
+    todo = [c for c in conditions if c.name not in done]
     if jobs > 1:
-        return _run_parallel(conditions, out, port, jobs)
-    runs = []
+        ran = {r.condition.name: r for r in _run_parallel(todo, out, port, jobs)}
+        return [done.get(c.name) or ran[c.name] for c in conditions]
     started = time.monotonic()
-    for index, condition in enumerate(conditions, 1):
-        print(f"[{index}/{len(conditions)}] {condition.name} ({condition.ticks} ticks) ...", end=" ", flush=True)
+    for index, condition in enumerate(todo, 1):
+        print(f"[{index}/{len(todo)}] {condition.name} ({condition.ticks} ticks) ...", end=" ", flush=True)
         run = run_condition(condition, out, port)
-        runs.append(run)
-        left = (time.monotonic() - started) / index * (len(conditions) - index)
+        done[condition.name] = run
+        left = (time.monotonic() - started) / index * (len(todo) - index)
         print(f"{run.seconds:.1f} s (about {left:.0f} s to go)", flush=True)
+    return [done[c.name] for c in conditions]
+
+
+def _finished_runs(conditions: list[Condition], out: Path) -> list[Run | None]:
+    """For each condition, its run if its recording is there and finished (else None)."""
+    runs: list[Run | None] = []
+    for condition in conditions:
+        recording = out / "recordings" / f"{condition.name}.mcap"
+        runs.append(Run(condition, recording, 0.0, 0) if recording.is_file() and finished(recording) else None)
     return runs
 
 
@@ -154,7 +175,9 @@ def recorded(conditions: list[Condition], out: Path) -> list[Run]:
     return runs
 
 
-def runs_for(conditions: list[Condition], out: Path, port: int, replot: bool, jobs: int = 1) -> list[Run]:
+def runs_for(
+    conditions: list[Condition], out: Path, port: int, replot: bool, jobs: int = 1, resume: bool = False
+) -> list[Run]:
     """The experiment's runs: run now (into `out`), or with replot those an earlier call recorded there."""
     out.mkdir(parents=True, exist_ok=True)
-    return recorded(conditions, out) if replot else run_all(conditions, out, port, jobs)
+    return recorded(conditions, out) if replot else run_all(conditions, out, port, jobs, resume)

@@ -55,7 +55,7 @@ class PrimingParams:
     """The extended SMS (ch. 7); with no ``expected`` templates it is the original SMS."""
 
     expected: list[str] = field(default_factory=list)  # templates the instructions' expectation pre-selects
-    tension: TensionParams = TensionParams()
+    tension: TensionParams = TensionParams()  # how a plan's tension rises while it waits and falls once it runs
     force: float = 1.5  # N, the behavior's specified force for its own plan, lasting the whole movement
     wait_limit: int = 2000  # ticks a ready plan waits for a behavior before it is given up
 

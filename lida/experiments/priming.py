@@ -1,0 +1,465 @@
+"""Chapter 7's finger-pointing priming (Schmidt 2002), run against the live mind: Table 4, Fig. 28, Table 5.
+
+Every run is the whole mind (honcho, real processes over Zenoh) on a variant of the priming scenario:
+one of the 12 configurations (blank 0-50 ticks in steps of 10, primes and masks consistent or not),
+its trials one after another (the red target alternating between the two places). What is measured
+comes from the recordings: the finger's distance to the red mask's place (``sim/truth``, every frame)
+and when the SMS started the movement (``sms/priming``).
+
+Where the trial-to-trial variation comes from: the chapter says its trials differ because LIDA's
+modules are asynchronous (line 1589). The experiment runs in realtime pacing (``LIDA_RATE``), where
+every module steps on its own clock and the spread is that asynchrony; and, as a control, in lockstep,
+where the mind is deterministic and the only variation is the seeded noise of the finger's sensor.
+
+- Table 4: per configuration, the trials kept after discarding those whose running time (mask onset to
+  arrival) is more than one standard deviation from the configuration's mean;
+- Fig. 28: the mean distance to the target over time, aligned on prime onset, drawn from mask onset;
+- Table 5: for the inconsistent configurations, the standard deviation across trials of the distance
+  at the time of the mean trajectory's maximum and at its mean arrival (mm);
+- the wrong-way amplitude (the largest distance after mask onset minus the distance at mask onset)
+  against the blank, with a least-squares slope and its one-sided p; movement onset and arrival after
+  mask onset; the chapter's three claims, each checked.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import json
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from recorder.reader import in_tick_order
+
+from .runner import Condition, Run, runs_for
+
+BLANKS = (0, 10, 20, 30, 40, 50)  # ticks (line 1573)
+PACINGS = ("realtime", "lockstep")
+#: The scenario's schedule (scenarios/priming.toml and sim.experimenter.PrimingTrials' defaults).
+FIXATION, PRIME, TAIL = 200, 10, 200
+MOVEMENT = 700  # ticks from mask onset a trial is given in a run's length (arrivals come at ~350-450)
+STRAIGHT = 1.0  # mm: a consistent trial "goes straight" if it never gets further from the target than this
+#: Table 4 and Table 5 of the dissertation (1,000 trials a configuration).
+TABLE4 = {
+    True: {0: 988, 10: 991, 20: 970, 30: 967, 40: 992, 50: 989},
+    False: {0: 945, 10: 933, 20: 955, 30: 964, 40: 975, 50: 958},
+}
+TABLE5 = {
+    "max_amplitude": {0: 0.3183, 10: 0.50359, 20: 1.5397, 30: 1.7098, 40: 2.0049, 50: 2.3702},
+    "arrival": {0: 1.0077, 10: 1.1855, 20: 1.6722, 30: 0.8926, 40: 0.91699, 50: 1.0466},
+}
+
+
+@dataclass(frozen=True)
+class Size:
+    """How much of the experiment to run."""
+
+    trials: int  # per configuration in realtime pacing
+    control_trials: int  # per configuration in the lockstep control
+    blanks: tuple[int, ...] = BLANKS
+    pacings: tuple[str, ...] = PACINGS
+    rate: float = 1.0  # realtime: simulated seconds per wall second
+
+
+FULL = Size(trials=1000, control_trials=100)
+QUICK = Size(trials=4, control_trials=2, blanks=(0, 50))
+
+
+def config_name(consistent: bool, blank: int) -> str:
+    return f"{'consistent' if consistent else 'inconsistent'}_blank{blank}"
+
+
+def conditions(size: Size, pacing: str, seed: int = 0) -> list[Condition]:
+    """The 12 configurations (or the quick size's) in one pacing."""
+    trials = size.trials if pacing == "realtime" else size.control_trials
+    runs = []
+    for consistent in (True, False):
+        for blank in size.blanks:
+            schedule = {"enabled": True, "trials": trials, "blank": blank, "consistent": consistent}
+            overlay = {"sim": {"priming": schedule}}
+            ticks = trials * (FIXATION + PRIME + blank + MOVEMENT + TAIL)
+            name = config_name(consistent, blank)
+            runs.append(Condition(name, overlay, ticks=ticks, seed=seed, base="priming", pacing=pacing, rate=size.rate))
+    return runs
+
+
+# ----------------------------------------------------------------------------- reading a run
+@dataclass
+class Trial:
+    """One trial as the recording has it (ticks are absolute; distances in m)."""
+
+    index: int
+    consistent: bool
+    blank: int
+    target: str
+    prime_onset: int
+    mask_onset: int
+    arrived: int  # -1: no arrival (timeout)
+    ticks: list[int] = field(default_factory=list)  # frame ticks from prime onset on
+    distance: list[float] = field(default_factory=list)
+    start: int | None = None  # the tick the behavior started the movement (SMS)
+    early: bool = False  # a movement started before this trial's mask onset
+
+    @property
+    def running_time(self) -> int | None:
+        """Ticks from mask onset to arrival."""
+        return None if self.arrived < 0 else self.arrived - self.mask_onset
+
+    def at(self, since_prime: int) -> float:
+        """The distance (m) `since_prime` ticks after prime onset; after its arrival, the distance at arrival.
+
+        The trial ends at arrival (the masks go); what the finger does after it (it coasts on past the
+        target) is not part of the movement the figure draws.
+        """
+        tick = self.prime_onset + since_prime
+        if self.arrived >= 0:
+            tick = min(tick, self.arrived)
+        k = int(np.searchsorted(self.ticks, tick, side="right")) - 1
+        return self.distance[max(0, min(k, len(self.distance) - 1))]
+
+    def amplitude(self) -> float:
+        """The wrong-way amplitude (m): how much further from the target the finger got after mask onset."""
+        after = [d for t, d in zip(self.ticks, self.distance, strict=True) if self.mask_onset <= t]
+        if not after:
+            return 0.0
+        until = self.arrived if self.arrived >= 0 else self.ticks[-1]
+        before = [d for t, d in zip(self.ticks, self.distance, strict=True) if self.mask_onset <= t <= until]
+        return max(before or after) - after[0]
+
+
+@dataclass
+class PrimingRun:
+    """What one run did: its trials, and the largest tick lag every module's health reported."""
+
+    trials: list[Trial]
+    lags: dict[str, int]
+
+
+@functools.cache
+def read_run(recording: Path) -> PrimingRun:
+    """The trials of one run (completed ones: those whose mask was shown and which ended)."""
+    trials: dict[int, Trial] = {}
+    starts: list[tuple[int, bool]] = []  # (tick, own) of every plan started
+    lags: dict[str, int] = {}
+    for m in in_tick_order(recording):
+        module, channel = m.key.split("/")[2:4]
+        if channel == "health":
+            lags[module] = max(lags.get(module, 0), int(m.body.get("tick_lag", 0)))
+        elif channel == "priming":
+            starts += [(int(e["tick"]), bool(e.get("own"))) for e in m.body["events"] if e["event"] == "started"]
+        elif channel == "truth" and module == "sim" and int(m.body.get("trial", -1)) >= 0:
+            _add_frame(trials, m.tick, m.body)
+    done = [t for t in trials.values() if t.mask_onset >= 0 and t.ticks and t.ticks[-1] > t.mask_onset]
+    for t in done:
+        end = t.arrived if t.arrived >= 0 else t.ticks[-1]
+        own = [tick for tick, is_own in starts if is_own and t.prime_onset - FIXATION <= tick <= end]
+        t.start = own[0] if own else None
+        t.early = t.start is not None and t.start < t.mask_onset
+    return PrimingRun(sorted(done, key=lambda t: t.index), lags)
+
+
+def _add_frame(trials: dict[int, Trial], tick: int, body: dict[str, Any]) -> None:
+    index = int(body["trial"])
+    trial = trials.get(index)
+    if trial is None:
+        trial = trials[index] = Trial(index, bool(body["consistent"]), int(body["blank"]), str(body["target"]),
+                                      int(body["prime_onset"]), int(body["mask_onset"]), int(body["arrived"]))
+    trial.mask_onset, trial.arrived = int(body["mask_onset"]), int(body["arrived"])
+    if tick >= trial.prime_onset >= 0 and body.get("phase") != "done":
+        trial.ticks.append(tick)
+        trial.distance.append(float(body["distance"]))
+
+
+# ----------------------------------------------------------------------------- the analysis
+def kept(trials: list[Trial]) -> list[Trial]:
+    """Table 4's cleaning: arrived trials whose running time is within one standard deviation of the mean."""
+    arrived = [t for t in trials if t.running_time is not None and not t.early]
+    if len(arrived) < 2:
+        return arrived
+    times = np.array([t.running_time for t in arrived], dtype=float)
+    mean, std = times.mean(), times.std()
+    return [t for t in arrived if abs(t.running_time - mean) <= std]
+
+
+def trajectory(trials: list[Trial], step: int = 5) -> dict[str, Any]:
+    """The mean distance (mm) and its standard deviation over time since prime onset, from mask onset on."""
+    if not trials:
+        return {"t": [], "mean": [], "std": []}
+    first = min(t.mask_onset - t.prime_onset for t in trials)
+    last = max(t.arrived - t.prime_onset for t in trials)
+    times = list(range(first - first % step, last + 1, step))
+    data = np.array([[t.at(s) * 1000 for s in times] for t in trials])
+    return {"t": times, "mean": data.mean(axis=0).tolist(), "std": data.std(axis=0).tolist()}
+
+
+def configuration(trials: list[Trial]) -> dict[str, Any]:
+    """Everything reported of one configuration."""
+    clean = kept(trials)
+    amplitudes = [t.amplitude() * 1000 for t in clean]
+    onsets = [t.start - t.mask_onset for t in clean if t.start is not None]
+    arrivals = [t.running_time for t in clean]
+    curve = trajectory(clean)
+    row: dict[str, Any] = {
+        "trials": len(trials),
+        "kept": len(clean),
+        "no_arrival": sum(1 for t in trials if t.running_time is None),
+        "early_start": sum(1 for t in trials if t.early),
+        "running_time_std": _std([t.running_time for t in trials if t.running_time is not None]),
+        "amplitude_mm": _mean(amplitudes),
+        "amplitude_mm_std": _std(amplitudes),
+        "onset_after_mask": _mean(onsets),
+        "onset_after_mask_std": _std(onsets),
+        "arrival_after_mask": _mean(arrivals),
+        "arrival_after_mask_std": _std(arrivals),
+        "straight": sum(1 for a in amplitudes if a <= STRAIGHT),
+    }
+    if curve["t"]:
+        mean = np.array(curve["mean"])
+        peak = int(np.argmax(mean))
+        mean_arrival = float(np.mean([t.arrived - t.prime_onset for t in clean]))
+        at_arrival = int(np.argmin([abs(t - mean_arrival) for t in curve["t"]]))
+        row.update(
+            peak_since_prime=curve["t"][peak],
+            std_at_max_amplitude=round(float(curve["std"][peak]), 4),
+            std_at_arrival=round(float(curve["std"][at_arrival]), 4),
+        )
+    return row
+
+
+def _mean(values: list[float]) -> float | None:
+    return round(float(np.mean(values)), 4) if values else None
+
+
+def _std(values: list[float]) -> float | None:
+    return round(float(np.std(values)), 4) if len(values) > 1 else None
+
+
+def trend(by_blank: dict[int, list[float]]) -> dict[str, Any]:
+    """The wrong-way amplitude against the blank: least-squares slope (mm per 10 ticks), one-sided p (> 0)."""
+    x = [b for b, values in by_blank.items() for _ in values]
+    y = [v for values in by_blank.values() for v in values]
+    if len(set(x)) < 2:
+        return {"slope_mm_per_10_ticks": None, "p": None}
+    fit = stats.linregress(x, y)
+    if not math.isfinite(fit.pvalue):  # no spread at all: the slope is exact
+        p = 0.0 if fit.slope > 0 else 1.0
+    else:
+        p = fit.pvalue / 2 if fit.slope > 0 else 1 - fit.pvalue / 2
+    return {"slope_mm_per_10_ticks": round(float(fit.slope) * 10, 4), "p": round(float(p), 6)}
+
+
+def claims(configs: dict[tuple[bool, int], dict[str, Any]], amplitudes: dict[tuple[bool, int], list[float]],
+           slope: dict[str, Any]) -> list[dict[str, Any]]:
+    """The chapter's three claims on one pacing's configurations."""
+    blanks = sorted({b for _, b in configs})
+    consistent = [configs[(True, b)] for b in blanks]
+    straight = all(c["kept"] and c["straight"] == c["kept"] for c in consistent)
+    corrects = []
+    for b in blanks:
+        wrong, right = amplitudes[(False, b)], amplitudes[(True, b)]
+        p = _welch(wrong, right)
+        arrived = configs[(False, b)]["kept"] > 0
+        share = sum(1 for a in wrong if a > STRAIGHT)
+        corrects.append({"blank": b, "wrong_mm": _mean(wrong), "consistent_mm": _mean(right), "p": p,
+                         "beyond_1mm": f"{share}/{len(wrong)}",
+                         "holds": arrived and p is not None and p < 0.05})
+    means = [configs[(False, b)]["amplitude_mm"] for b in blanks]
+    grows = slope["p"] is not None and slope["p"] < 0.05 and slope["slope_mm_per_10_ticks"] > 0
+    monotone = all(a is not None and b is not None and b > a for a, b in zip(means, means[1:], strict=False))
+    return [
+        {"claim": "consistent goes straight to the target", "holds": straight,
+         "evidence": f"kept consistent trials never {STRAIGHT} mm further from the target: "
+                     + ", ".join(f"{c['straight']}/{c['kept']}" for c in consistent)},
+        {"claim": "inconsistent first goes the wrong way, then corrects", "holds": all(c["holds"] for c in corrects),
+         "evidence": "wrong-way mm, inconsistent vs consistent (one-sided Welch p; trials beyond 1 mm), and every "
+                     "kept trial arrives: " + "; ".join(f"blank {c['blank']}: {c['wrong_mm']} vs {c['consistent_mm']}"
+                                                       f" (p {c['p']}; {c['beyond_1mm']})" for c in corrects),
+         "tests": corrects},
+        {"claim": "the wrong-way amplitude grows with the blank", "holds": grows,
+         "evidence": f"slope {slope['slope_mm_per_10_ticks']} mm per 10 ticks (one-sided p {slope['p']}); "
+                     f"means {'rise' if monotone else 'do not rise'} at every step: {means}"},
+    ]
+
+
+def _welch(a: list[float], b: list[float]) -> float | None:
+    """One-sided p of "a is greater than b"; None with fewer than two each."""
+    if len(a) < 2 or len(b) < 2:
+        return None
+    if np.std(a) == 0 and np.std(b) == 0:
+        return 0.0 if np.mean(a) > np.mean(b) else 1.0
+    return round(float(stats.ttest_ind(a, b, equal_var=False, alternative="greater").pvalue), 6)
+
+
+def analyse_pacing(runs: list[Run]) -> tuple[dict[str, Any], dict[tuple[bool, int], list[Trial]]]:
+    """One pacing's tables and claims, and its kept trials by configuration."""
+    trials: dict[tuple[bool, int], list[Trial]] = {}
+    lags: dict[str, int] = {}
+    for run in runs:
+        data = read_run(run.recording)
+        overlay = run.condition.overlay["sim"]["priming"]
+        trials[(overlay["consistent"], overlay["blank"])] = data.trials
+        for module, lag in data.lags.items():
+            lags[module] = max(lags.get(module, 0), lag)
+    configs = {key: configuration(ts) for key, ts in trials.items()}
+    amplitudes = {key: [t.amplitude() * 1000 for t in kept(ts)] for key, ts in trials.items()}
+    slope = trend({b: amplitudes[(False, b)] for (c, b) in sorted(trials) if not c})
+    result = {
+        "configurations": {config_name(c, b): configs[(c, b)] for (c, b) in sorted(configs)},
+        "trend": slope,
+        "claims": claims(configs, amplitudes, slope),
+        "largest_tick_lag": lags,
+    }
+    return result, {key: kept(ts) for key, ts in trials.items()}
+
+
+def analyse(runs: dict[str, list[Run]], out: Path, size: Size) -> dict[str, Any]:
+    """Both pacings' tables, figures, CSV and summary in `out`."""
+    summary: dict[str, Any] = {"size": {"trials": size.trials, "control_trials": size.control_trials,
+                                        "blanks": list(size.blanks), "rate": size.rate}, "pacings": {}}
+    clean: dict[str, dict[tuple[bool, int], list[Trial]]] = {}
+    for pacing, pacing_runs in runs.items():
+        summary["pacings"][pacing], clean[pacing] = analyse_pacing(pacing_runs)
+    _plot(clean, summary, out)
+    _write_csv(clean, out)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "summary.txt").write_text(text(summary))
+    return summary
+
+
+def text(summary: dict[str, Any]) -> str:
+    """Table 4, Table 5, the trend, timing and claims beside the dissertation's, as text."""
+    lines: list[str] = []
+    for pacing, result in summary["pacings"].items():
+        configs = result["configurations"]
+        blanks = sorted({int(n.rsplit("blank", 1)[1]) for n in configs})
+        head = "".join(f"{f'blank {b}':>14s}" for b in blanks)
+        lines += [f"== {pacing} pacing" + (f" (LIDA_RATE {summary['size']['rate']:g})" if pacing == "realtime" else
+                                            " (the control: deterministic but for the finger sensor's seeded noise)"),
+                  "Table 4: trials kept (ours / the chapter's of 1,000)", f"{'':14s}{head}"]
+        for consistent in (True, False):
+            cells = []
+            for b in blanks:
+                c = configs[config_name(consistent, b)]
+                cells.append(f"{c['kept']}/{c['trials']} ({TABLE4[consistent][b]})")
+            lines.append(f"{'consistent' if consistent else 'inconsistent':14s}" + "".join(f"{x:>14s}" for x in cells))
+        lines += ["Table 5: inconsistent, std of the distance across trials (mm; the chapter's in brackets)"]
+        for key, label in (("std_at_max_amplitude", "max amplitude"), ("std_at_arrival", "arrival")):
+            which = "max_amplitude" if key == "std_at_max_amplitude" else "arrival"
+            cells = [f"{_fmt(configs[config_name(False, b)].get(key))} ({TABLE5[which][b]:.2f})" for b in blanks]
+            lines.append(f"{label:14s}" + "".join(f"{x:>14s}" for x in cells))
+        for key, label in (("amplitude_mm", "wrong way mm"), ("onset_after_mask", "onset (ticks)"),
+                           ("arrival_after_mask", "arrival"), ("running_time_std", "arrival std")):
+            for consistent in (True, False):
+                cells = [_fmt(configs[config_name(consistent, b)][key]) for b in blanks]
+                tag = "c" if consistent else "i"
+                lines.append(f"{label + ' ' + tag:14s}" + "".join(f"{x:>14s}" for x in cells))
+        t = result["trend"]
+        lines.append(f"wrong-way amplitude against the blank: {t['slope_mm_per_10_ticks']} mm per 10 ticks "
+                     f"(one-sided p {t['p']})")
+        for c in result["claims"]:
+            lines.append(f"  [{'holds' if c['holds'] else 'DOES NOT HOLD'}] {c['claim']}: {c['evidence']}")
+        lags = result["largest_tick_lag"]
+        if lags:
+            lines.append("largest tick lag (health): " + ", ".join(f"{m} {v}" for m, v in sorted(lags.items())))
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _fmt(value: Any) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
+
+def _plot(clean: dict[str, dict[tuple[bool, int], list[Trial]]], summary: dict[str, Any], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for pacing, by_config in clean.items():
+        fig, ax = plt.subplots(figsize=(7.5, 4.5))
+        blanks = sorted({b for _, b in by_config})
+        for consistent, cmap in ((True, plt.cm.Blues), (False, plt.cm.Reds)):
+            for i, b in enumerate(blanks):
+                curve = trajectory(by_config[(consistent, b)])
+                if not curve["t"]:
+                    continue
+                colour = cmap(0.45 + 0.55 * i / max(1, len(blanks) - 1))
+                label = f"{'consistent' if consistent else 'inconsistent'}, blank {b}"
+                ax.plot(curve["t"], curve["mean"], color=colour, lw=1.2, label=label)
+        for b in blanks:
+            ax.axvline(PRIME + b, color="grey", ls=":", lw=0.8)
+        ax.axhline(10, color="k", lw=0.5, ls="--")
+        ax.set_xlabel("ticks (ms) since prime onset")
+        ax.set_ylabel("distance to the target (mm)")
+        ax.set_title(f"Fig. 28 ({pacing}): mean distance to the red mask, drawn from mask onset (dotted)", fontsize=9)
+        ax.legend(fontsize=6.5, ncol=2)
+        ax.grid(alpha=0.3)
+        fig.savefig(out / f"fig28_{pacing}.png", dpi=130, bbox_inches="tight")
+        plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    for pacing, result in summary["pacings"].items():
+        configs = result["configurations"]
+        blanks = sorted({int(n.rsplit("blank", 1)[1]) for n in configs})
+        for consistent, marker in ((False, "o"), (True, "s")):
+            rows = [configs[config_name(consistent, b)] for b in blanks]
+            ax.errorbar(blanks, [r["amplitude_mm"] or 0 for r in rows], yerr=[r["amplitude_mm_std"] or 0 for r in rows],
+                        marker=marker, capsize=3,
+                        label=f"{pacing}, {'consistent' if consistent else 'inconsistent'}")
+    ax.set_xlabel("blank (ticks)")
+    ax.set_ylabel("wrong-way amplitude (mm, mean +- std)")
+    ax.set_title("The priming effect grows with the blank", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.savefig(out / "amplitude_vs_blank.png", dpi=130, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _write_csv(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: Path) -> None:
+    with open(out / "priming_trials.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["pacing", "consistent", "blank", "trial", "target", "prime_onset", "mask_onset", "start",
+                    "arrived", "running_time", "amplitude_mm"])
+        for pacing, by_config in clean.items():
+            for (consistent, blank), trials in sorted(by_config.items()):
+                for t in trials:
+                    w.writerow([pacing, consistent, blank, t.index, t.target, t.prime_onset, t.mask_onset, t.start,
+                                t.arrived, t.running_time, round(t.amplitude() * 1000, 4)])
+    with open(out / "fig28.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["pacing", "consistent", "blank", "ticks_since_prime", "mean_mm", "std_mm", "trials"])
+        for pacing, by_config in clean.items():
+            for (consistent, blank), trials in sorted(by_config.items()):
+                curve = trajectory(trials)
+                for t, m, s in zip(curve["t"], curve["mean"], curve["std"], strict=True):
+                    w.writerow([pacing, consistent, blank, t, round(m, 4), round(s, 4), len(trials)])
+
+
+def main(
+    out: Path,
+    quick: bool,
+    seed: int = 0,
+    port: int = 7600,
+    replot: bool = False,
+    trials: int | None = None,
+    control_trials: int | None = None,
+    rate: float | None = None,
+    pacings: tuple[str, ...] | None = None,
+) -> int:
+    """Run the priming experiment (resuming an interrupted one; with replot, reuse its recordings)."""
+    size = QUICK if quick else FULL
+    size = replace(size, trials=trials or size.trials, control_trials=control_trials or size.control_trials,
+                   rate=rate or size.rate, pacings=pacings or size.pacings)
+    runs = {}
+    for pacing in size.pacings:
+        print(f"-- {pacing} pacing: {len(size.blanks) * 2} configurations", flush=True)
+        runs[pacing] = runs_for(conditions(size, pacing, seed), out / pacing, port, replot, resume=True)
+    summary = analyse(runs, out, size)
+    print(text(summary))
+    print(f"figures, CSV, recordings and summary in {out}")
+    return 0

@@ -1,0 +1,96 @@
+"""Chapter 7's motor priming in the whole mind (real processes over Zenoh): a consistent and an inconsistent
+trial of the finger-pointing experiment, read from their recordings, and the experiment at a reduced size."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import tomli_w
+
+from lida.experiments.priming import read_run
+from recorder.reader import in_tick_order
+from tests.e2e.conftest import lida_experiment, run_mind
+
+pytestmark = pytest.mark.e2e
+PLACES = ("ur", "dl")
+
+
+def one_trial(folder: Path, consistent: bool, pacing: str = "lockstep") -> Path:
+    """One trial (blank 40) of the priming scenario, recorded."""
+    folder.mkdir(parents=True, exist_ok=True)
+    variant = folder / "variant.toml"
+    declaration = {
+        "agent": {"extends": "priming"},
+        "sim": {"priming": {"enabled": True, "trials": 1, "blank": 40, "consistent": consistent, "side": "dl"}},
+    }
+    variant.write_bytes(tomli_w.dumps(declaration).encode())
+    run = run_mind(folder, ticks=1400, pacing=pacing, LIDA_SCENARIO=str(variant), LIDA_STORE=str(folder / "store"))
+    assert run.returncode == 0, run.output[-3000:]
+    return run.recording
+
+
+@pytest.fixture(scope="module")
+def trials(tmp_path_factory) -> dict[str, Path]:
+    base = tmp_path_factory.mktemp("priming")
+    return {name: one_trial(base / name, name == "consistent") for name in ("consistent", "inconsistent")}
+
+
+def events(recording: Path) -> list[tuple[int, dict]]:
+    return [(m.tick, e) for m in in_tick_order(recording) if m.key.endswith("/sms/priming") for e in m.body["events"]]
+
+
+def forces_after(recording: Path, tick: int) -> list[dict[str, float]]:
+    """The finger's two forces, as the SMS sent them, from `tick` on."""
+    out = []
+    for m in in_tick_order(recording):
+        if m.key.endswith("/sms/motor") and m.tick >= tick:
+            out.append({c["motor"]: c["value"] for c in m.body["commands"]})
+    return out
+
+
+def test_inconsistent_the_prime_readies_a_plan_the_finger_goes_the_wrong_way_then_corrects(trials):
+    (trial,) = read_run(trials["inconsistent"]).trials
+    assert trial.target == "dl" and not trial.consistent
+    happened = events(trials["inconsistent"])
+    primed = [(tick, e["plan"]) for tick, e in happened if e["event"] == "primed"]
+    assert primed[0][1] == "point_ur" and primed[0][0] < trial.mask_onset  # the red prime, before any behavior
+    assert primed[1][1] == "point_dl" and primed[1][0] >= trial.mask_onset  # the red mask
+    started = [(tick, e) for tick, e in happened if e["event"] == "started"]
+    assert {e["plan"] for _, e in started} == {"point_ur", "point_dl"} and len({t for t, _ in started}) == 1
+    start = started[0][0]
+    assert start - trial.mask_onset > 80  # the behavior came the conscious way: late
+    assert {e["plan"]: e["own"] for _, e in started} == {"point_ur": False, "point_dl": True}
+    first = forces_after(trials["inconsistent"], start)[0]
+    assert first["force_ur"] > first["force_dl"]  # the prime's plan waited longer: more tension
+    assert trial.amplitude() > 0.005  # more than 5 mm the wrong way ...
+    assert trial.arrived > start  # ... then to the red mask
+
+
+def test_consistent_one_plan_goes_straight_to_the_target(trials):
+    (trial,) = read_run(trials["consistent"]).trials
+    assert trial.consistent and trial.target == "dl"
+    happened = events(trials["consistent"])
+    assert [e["plan"] for _, e in happened if e["event"] == "primed"] == ["point_dl"]  # the mask re-cues nothing
+    assert trial.amplitude() < 0.001
+    assert trial.arrived > trial.mask_onset
+    assert trial.running_time < read_run(trials["inconsistent"]).trials[0].running_time  # no detour
+
+
+def test_the_priming_experiment_runs_at_a_reduced_size(tmp_path):
+    """`lida experiment priming --quick`: both pacings, every output, the claims; replot gives the same."""
+    out = tmp_path / "priming"
+    summary = lida_experiment("priming", out, ports=12)
+    for name in ("fig28_realtime.png", "fig28_lockstep.png", "amplitude_vs_blank.png", "priming_trials.csv",
+                 "fig28.csv", "summary.json", "summary.txt"):
+        assert (out / name).is_file(), name
+    for pacing in ("realtime", "lockstep"):
+        result = summary["pacings"][pacing]
+        configs = result["configurations"]
+        assert set(configs) == {f"{c}_blank{b}" for c in ("consistent", "inconsistent") for b in (0, 50)}
+        assert all(c["kept"] >= 1 for c in configs.values())
+        assert [c["claim"] for c in result["claims"]][0] == "consistent goes straight to the target"
+        assert configs["inconsistent_blank50"]["amplitude_mm"] > configs["inconsistent_blank0"]["amplitude_mm"]
+    assert lida_experiment("priming", out, "--replot") == summary
+    again = lida_experiment("priming", out, ports=12)  # resumed: every configuration is already run
+    assert again == summary

@@ -196,7 +196,7 @@ def parser() -> argparse.ArgumentParser:
     experiment.add_argument(
         "--control-trials", type=_positive, help="priming: lockstep control trials per configuration (default 100)"
     )
-    experiment.add_argument("--rate", type=_rate, help="priming: LIDA_RATE of the realtime runs (default 1)")
+    experiment.add_argument("--rate", type=_rate, help="priming: LIDA_RATE of the realtime runs (default 2; --quick 1)")
     experiment.add_argument(
         "--pacing", choices=["realtime", "lockstep", "both"], help="priming: which pacings to run (default both)"
     )

@@ -66,7 +66,9 @@ class Size:
     rate: float = 1.0  # realtime: simulated seconds per wall second
 
 
-FULL = Size(trials=1000, control_trials=100)
+#: LIDA_RATE 2 is the fastest this mind keeps up at on two cores (health: every module within 10 ticks of the
+#: clock; at 3 sensory memory falls 175 ticks behind). The quick size runs at 1, to pass on a loaded machine.
+FULL = Size(trials=1000, control_trials=100, rate=2.0)
 QUICK = Size(trials=4, control_trials=2, blanks=(0, 50))
 
 

@@ -42,7 +42,7 @@ BLANKS = (0, 10, 20, 30, 40, 50)  # ticks (line 1573)
 PACINGS = ("realtime", "lockstep")
 #: The scenario's schedule (scenarios/priming.toml and sim.experimenter.PrimingTrials' defaults).
 FIXATION, PRIME, TAIL = 200, 10, 200
-MOVEMENT = 700  # ticks from mask onset a trial is given in a run's length (arrivals come at ~350-450)
+MOVEMENT = 520  # ticks from mask onset a trial is given in a run's length (arrivals come at 340-500, a few later)
 STRAIGHT = 1.0  # mm: a consistent trial "goes straight" if it never gets further from the target than this
 #: Table 4 and Table 5 of the dissertation (1,000 trials a configuration).
 TABLE4 = {
@@ -102,6 +102,7 @@ class Trial:
     prime_onset: int
     mask_onset: int
     arrived: int  # -1: no arrival (timeout)
+    ended: int = -1  # -1: the run ended before the trial did
     ticks: list[int] = field(default_factory=list)  # frame ticks from prime onset on
     distance: list[float] = field(default_factory=list)
     start: int | None = None  # the tick the behavior started the movement (SMS)
@@ -144,7 +145,7 @@ class PrimingRun:
 
 @functools.cache
 def read_run(recording: Path) -> PrimingRun:
-    """The trials of one run (completed ones: those whose mask was shown and which ended)."""
+    """The trials of one run that ended (by arrival or timeout) before the run did."""
     trials: dict[int, Trial] = {}
     starts: list[tuple[int, bool]] = []  # (tick, own) of every plan started
     lags: dict[str, int] = {}
@@ -156,7 +157,7 @@ def read_run(recording: Path) -> PrimingRun:
             starts += [(int(e["tick"]), bool(e.get("own"))) for e in m.body["events"] if e["event"] == "started"]
         elif channel == "truth" and module == "sim" and int(m.body.get("trial", -1)) >= 0:
             _add_frame(trials, m.tick, m.body)
-    done = [t for t in trials.values() if t.mask_onset >= 0 and t.ticks and t.ticks[-1] > t.mask_onset]
+    done = [t for t in trials.values() if t.ended >= 0 and t.mask_onset >= 0 and t.ticks]
     for t in done:
         end = t.arrived if t.arrived >= 0 else t.ticks[-1]
         own = [tick for tick, is_own in starts if is_own and t.prime_onset - FIXATION <= tick <= end]
@@ -171,7 +172,7 @@ def _add_frame(trials: dict[int, Trial], tick: int, body: dict[str, Any]) -> Non
     if trial is None:
         trial = trials[index] = Trial(index, bool(body["consistent"]), int(body["blank"]), str(body["target"]),
                                       int(body["prime_onset"]), int(body["mask_onset"]), int(body["arrived"]))
-    trial.mask_onset, trial.arrived = int(body["mask_onset"]), int(body["arrived"])
+    trial.mask_onset, trial.arrived, trial.ended = int(body["mask_onset"]), int(body["arrived"]), int(body["ended"])
     if tick >= trial.prime_onset >= 0 and body.get("phase") != "done":
         trial.ticks.append(tick)
         trial.distance.append(float(body["distance"]))

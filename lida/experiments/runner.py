@@ -54,13 +54,20 @@ class RunFailed(RuntimeError):
     """The mind did not finish a condition; the message names its log."""
 
 
-def write_variant(condition: Condition, folder: Path) -> Path:
-    """The condition's declaration file (extends its base scenario)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    declaration = {"agent": {"extends": condition.base, "description": f"experiment condition {condition.name}"}}
+def variant_text(condition: Condition) -> str:
+    """The condition's declaration (extends its base scenario), as written next to its recording."""
+    how = f"{condition.pacing} pacing" + (f" at LIDA_RATE {condition.rate:g}" if condition.pacing == "realtime" else "")
+    description = f"experiment condition {condition.name}: {how}, {condition.ticks} ticks, seed {condition.seed}"
+    declaration = {"agent": {"extends": condition.base, "description": description}}
     declaration.update(condition.overlay)
+    return tomli_w.dumps(declaration)
+
+
+def write_variant(condition: Condition, folder: Path) -> Path:
+    """The condition's declaration file."""
+    folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{condition.name}.toml"
-    path.write_bytes(tomli_w.dumps(declaration).encode())
+    path.write_text(variant_text(condition))
     return path
 
 
@@ -126,11 +133,16 @@ def run_all(
 
 
 def _finished_runs(conditions: list[Condition], out: Path) -> list[Run | None]:
-    """For each condition, its run if its recording is there and finished (else None)."""
+    """For each condition, its run if its recording is there and finished, of the same declaration (else None).
+
+    A condition declared differently now (another number of trials, say) is run again.
+    """
     runs: list[Run | None] = []
     for condition in conditions:
         recording = out / "recordings" / f"{condition.name}.mcap"
-        runs.append(Run(condition, recording, 0.0, 0) if recording.is_file() and finished(recording) else None)
+        variant = out / "scenarios" / f"{condition.name}.toml"
+        same = variant.is_file() and variant.read_text() == variant_text(condition)
+        runs.append(Run(condition, recording, 0.0, 0) if same and recording.is_file() and finished(recording) else None)
     return runs
 
 

@@ -10,6 +10,7 @@ import tomli_w
 
 from lida.experiments.priming import read_run
 from recorder.reader import in_tick_order
+from recorder.replay import replay
 from tests.e2e.conftest import lida_experiment, run_mind
 
 pytestmark = pytest.mark.e2e
@@ -75,6 +76,17 @@ def test_consistent_one_plan_goes_straight_to_the_target(trials):
     assert trial.amplitude() < 0.001
     assert trial.arrived > trial.mask_onset
     assert trial.running_time < read_run(trials["inconsistent"]).trials[0].running_time  # no detour
+
+
+def test_a_realtime_trial_replays_module_by_module(tmp_path):
+    """The asynchronous mind's trial, kept as a regression test: every module's core, fed what the
+    recording says it consumed, computes what it published (the SMS's tensions and forces too)."""
+    recording = one_trial(tmp_path / "realtime", consistent=False, pacing="realtime")
+    (trial,) = read_run(recording).trials
+    assert trial.arrived > 0 and trial.amplitude() > 0.005
+    for module in ("sensory_memory", "procedural", "sms"):
+        result = replay(recording, module)
+        assert result.ok, result.report()
 
 
 def test_the_priming_experiment_runs_at_a_reduced_size(tmp_path):

@@ -17,14 +17,16 @@ pytestmark = pytest.mark.e2e
 PLACES = ("ur", "dl")
 
 
-def one_trial(folder: Path, consistent: bool, pacing: str = "lockstep") -> Path:
-    """One trial (blank 40) of the priming scenario, recorded."""
+def one_trial(folder: Path, consistent: bool, pacing: str = "lockstep", original: bool = False) -> Path:
+    """One trial (blank 40) of the priming scenario, recorded; `original`: the SMS without the extension."""
     folder.mkdir(parents=True, exist_ok=True)
     variant = folder / "variant.toml"
-    declaration = {
+    declaration: dict = {
         "agent": {"extends": "priming"},
         "sim": {"priming": {"enabled": True, "trials": 1, "blank": 40, "consistent": consistent, "side": "dl"}},
     }
+    if original:
+        declaration["sms"] = {"priming": {"expected": []}}
     variant.write_bytes(tomli_w.dumps(declaration).encode())
     run = run_mind(folder, ticks=1400, pacing=pacing, LIDA_SCENARIO=str(variant), LIDA_STORE=str(folder / "store"))
     assert run.returncode == 0, run.output[-3000:]
@@ -76,6 +78,14 @@ def test_consistent_one_plan_goes_straight_to_the_target(trials):
     assert trial.amplitude() < 0.001
     assert trial.arrived > trial.mask_onset
     assert trial.running_time < read_run(trials["inconsistent"]).trials[0].running_time  # no detour
+
+
+def test_the_original_sms_is_not_primed(tmp_path, trials):
+    """Chapter 7's starting point: without the extension the inconsistent trial goes as the consistent one."""
+    (original,) = read_run(one_trial(tmp_path / "original", consistent=False, original=True)).trials
+    (consistent,) = read_run(trials["consistent"]).trials
+    assert original.amplitude() < 0.001
+    assert abs(original.running_time - consistent.running_time) <= 10
 
 
 def test_a_realtime_trial_replays_module_by_module(tmp_path):

@@ -309,6 +309,11 @@ def analyse_pacing(runs: list[Run]) -> tuple[dict[str, Any], dict[tuple[bool, in
         for module, lag in data.lags.items():
             lags[module] = max(lags.get(module, 0), lag)
     configs = {key: configuration(ts) for key, ts in trials.items()}
+    for run in runs:
+        overlay = run.condition.overlay["sim"]["priming"]
+        configs[(overlay["consistent"], overlay["blank"])]["largest_tick_lag"] = max(
+            read_run(run.recording).lags.values(), default=0
+        )
     amplitudes = {key: [t.amplitude() * 1000 for t in kept(ts)] for key, ts in trials.items()}
     slope = trend({b: amplitudes[(False, b)] for (c, b) in sorted(trials) if not c})
     result = {
@@ -356,7 +361,8 @@ def text(summary: dict[str, Any]) -> str:
             cells = [f"{_fmt(configs[config_name(False, b)].get(key))} ({TABLE5[which][b]:.2f})" for b in blanks]
             lines.append(f"{label:14s}" + "".join(f"{x:>14s}" for x in cells))
         for key, label in (("amplitude_mm", "wrong way mm"), ("onset_after_mask", "onset (ticks)"),
-                           ("arrival_after_mask", "arrival"), ("running_time_std", "arrival std")):
+                           ("arrival_after_mask", "arrival"), ("running_time_std", "arrival std"),
+                           ("no_arrival", "no arrival"), ("largest_tick_lag", "largest lag")):
             for consistent in (True, False):
                 cells = [_fmt(configs[config_name(consistent, b)][key]) for b in blanks]
                 tag = "c" if consistent else "i"

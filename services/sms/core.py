@@ -496,6 +496,9 @@ class SmsCore(Core):
             r.loaded = r.plan.memory.get("carried", 0.0) > 0.0
         if any(r.own and r.finished for r in running):  # ch. 7: the behavior's plan arrived: the movement ends
             return self._end_movement(running, outputs)
+        limit = self.params.priming.movement_limit
+        if any(r.own and self.tick - r.started > limit for r in running):  # it never saw its arrival: give it up
+            return self._end_movement(running, outputs, "abandoned")
         commands += [{"motor": motor, "value": float(value)} for motor, value in summed.items()]
         if commands:
             plan = ",".join(r.template for r in running)
@@ -505,11 +508,16 @@ class SmsCore(Core):
             outputs["learning"] = learning
         return outputs
 
-    def _end_movement(self, running: list[RunningPlan], outputs: Outputs) -> Outputs:
-        """Every plan of the movement stops, and their motors are sent 0 (ch. 7)."""
+    def _end_movement(self, running: list[RunningPlan], outputs: Outputs, event: str = "ended") -> Outputs:
+        """Every plan of the movement stops, and their motors are sent 0 (ch. 7).
+
+        A movement is abandoned when its own plan has not seen its arrival within
+        ``priming.movement_limit`` ticks (its frames came too late: the arrival went by between two
+        of them), so that one lost trial does not hold up every one after it.
+        """
         for r in running:
             r.stopped = True
-            self.events.append({"event": "ended", "plan": r.template, "tick": self.tick, "own": r.own})
+            self.events.append({"event": event, "plan": r.template, "tick": self.tick, "own": r.own})
         outputs.update(self._halt())
         return outputs
 

@@ -58,6 +58,7 @@ class PrimingParams:
     tension: TensionParams = TensionParams()  # how a plan's tension rises while it waits and falls once it runs
     force: float = 1.5  # N, the behavior's specified force for its own plan, lasting the whole movement
     wait_limit: int = 2000  # ticks a ready plan waits for a behavior before it is given up
+    movement_limit: int = 1500  # ticks a movement may run without its own plan arriving before it is abandoned
 
     @property
     def enabled(self) -> bool:
@@ -70,8 +71,10 @@ class PrimingParams:
             raise ValueError(f"expected: expected a list of template names, got {self.expected!r}")
         if not (math.isfinite(self.force) and self.force >= 0):
             raise ValueError(f"force: expected a number >= 0 (N), got {self.force!r}")
-        if not (isinstance(self.wait_limit, int) and self.wait_limit >= 1):
-            raise ValueError(f"wait_limit: expected an integer >= 1 (ticks), got {self.wait_limit!r}")
+        for name in ("wait_limit", "movement_limit"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+                raise ValueError(f"{name}: expected an integer >= 1 (ticks), got {value!r}")
         try:
             self.tension.check()
         except ValueError as exc:

@@ -228,3 +228,16 @@ def test_every_frame_may_prime_even_two_in_one_step():
               msg({"values": dorsal(), "frame_tick": 10}, 10)]
     sms.step(12, {"dorsal": frames})
     assert sms.plans["point_ur"].ready
+
+
+def test_a_movement_that_never_sees_its_arrival_is_abandoned():
+    """Frames that come too late can step over the arrival: the movement does not hold up every later trial."""
+    sms = core(movement_limit=300)
+    step(sms, 5, dorsal(red_disk_ur=1))
+    step(sms, 200, dorsal(red_disk_ur=1), action="point_ur")
+    assert "motor" in step(sms, 400, dorsal((0.01, 0.01)))
+    out = step(sms, 505, dorsal((0.0, 0.0)))  # the finger is back at the fixation: the next trial
+    assert [e["event"] for e in out["priming"][0]["events"]] == ["abandoned"]
+    assert forces(out) == {"force_ur": 0.0}
+    step(sms, 600, dorsal(red_disk_dl=1))
+    assert sms.plans["point_dl"].ready  # the next prime readies a plan again

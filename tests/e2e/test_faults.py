@@ -31,8 +31,8 @@ def test_a_killed_module_stops_the_set_and_the_recording_is_finished(tmp_path):
                               start_new_session=True)
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (recording.exists() and recording.stat().st_size > 20_000):
-            time.sleep(0.2)
+        while time.monotonic() < deadline and _messages_so_far(recording) <= 150:  # the mind is well under way
+            time.sleep(0.5)
         victims = [p for p in _pids_of("services.sms.main") if _env_of(p).get("LIDA_AGENT") == "faults"]
         assert victims, "the sms process was not found"
         os.kill(victims[0], signal.SIGKILL)
@@ -49,6 +49,16 @@ def test_a_killed_module_stops_the_set_and_the_recording_is_finished(tmp_path):
     meta = metadata(recording)  # a finished file: its summary and metadata are there
     assert "lida.gaps" in meta and "lida.counts" in meta
     assert sum(1 for _ in read(recording)) > 100
+
+
+def _messages_so_far(recording: Path) -> int:
+    """Messages in a recording still being written (its header alone, the schemas, is tens of kB)."""
+    if not recording.exists():
+        return 0
+    try:
+        return sum(1 for _ in read(recording, tolerate_truncation=True))
+    except Exception:  # caught mid-write: count again on the next poll
+        return 0
 
 
 def _env_of(pid: int) -> dict[str, str]:

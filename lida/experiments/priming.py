@@ -345,7 +345,7 @@ def text(summary: dict[str, Any]) -> str:
     for pacing, result in summary["pacings"].items():
         configs = result["configurations"]
         blanks = sorted({int(n.rsplit("blank", 1)[1]) for n in configs})
-        head = "".join(f"{f'blank {b}':>14s}" for b in blanks)
+        head = "".join(f"{f'blank {b}':>16s}" for b in blanks)
         lines += [f"== {pacing} pacing" + (f" (LIDA_RATE {summary['size']['rate']:g})" if pacing == "realtime" else
                                             " (the control: deterministic but for the finger sensor's seeded noise)"),
                   "Table 4: trials kept (ours / the chapter's of 1,000)", f"{'':14s}{head}"]
@@ -354,19 +354,19 @@ def text(summary: dict[str, Any]) -> str:
             for b in blanks:
                 c = configs[config_name(consistent, b)]
                 cells.append(f"{c['kept']}/{c['trials']} ({TABLE4[consistent][b]})")
-            lines.append(f"{'consistent' if consistent else 'inconsistent':14s}" + "".join(f"{x:>14s}" for x in cells))
+            lines.append(f"{'consistent' if consistent else 'inconsistent':14s}" + "".join(f"{x:>16s}" for x in cells))
         lines += ["Table 5: inconsistent, std of the distance across trials (mm; the chapter's in brackets)"]
         for key, label in (("std_at_max_amplitude", "max amplitude"), ("std_at_arrival", "arrival")):
             which = "max_amplitude" if key == "std_at_max_amplitude" else "arrival"
             cells = [f"{_fmt(configs[config_name(False, b)].get(key))} ({TABLE5[which][b]:.2f})" for b in blanks]
-            lines.append(f"{label:14s}" + "".join(f"{x:>14s}" for x in cells))
+            lines.append(f"{label:14s}" + "".join(f"{x:>16s}" for x in cells))
         for key, label in (("amplitude_mm", "wrong way mm"), ("onset_after_mask", "onset (ticks)"),
                            ("arrival_after_mask", "arrival"), ("running_time_std", "arrival std"),
                            ("no_arrival", "no arrival"), ("largest_tick_lag", "largest lag")):
             for consistent in (True, False):
                 cells = [_fmt(configs[config_name(consistent, b)][key]) for b in blanks]
                 tag = "c" if consistent else "i"
-                lines.append(f"{label + ' ' + tag:14s}" + "".join(f"{x:>14s}" for x in cells))
+                lines.append(f"{label + ' ' + tag:14s}" + "".join(f"{x:>16s}" for x in cells))
         t = result["trend"]
         lines.append(f"wrong-way amplitude against the blank: {t['slope_mm_per_10_ticks']} mm per 10 ticks "
                      f"(one-sided p {t['p']})")

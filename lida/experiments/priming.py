@@ -127,12 +127,9 @@ class Trial:
 
     def amplitude(self) -> float:
         """The wrong-way amplitude (m): how much further from the target the finger got after mask onset."""
-        after = [d for t, d in zip(self.ticks, self.distance, strict=True) if self.mask_onset <= t]
-        if not after:
-            return 0.0
         until = self.arrived if self.arrived >= 0 else self.ticks[-1]
-        before = [d for t, d in zip(self.ticks, self.distance, strict=True) if self.mask_onset <= t <= until]
-        return max(before or after) - after[0]
+        moving = [d for t, d in zip(self.ticks, self.distance, strict=True) if self.mask_onset <= t <= until]
+        return max(moving) - moving[0] if moving else 0.0
 
 
 @dataclass
@@ -300,29 +297,26 @@ def _welch(a: list[float], b: list[float]) -> float | None:
 
 def analyse_pacing(runs: list[Run]) -> tuple[dict[str, Any], dict[tuple[bool, int], list[Trial]]]:
     """One pacing's tables and claims, and its kept trials by configuration."""
-    trials: dict[tuple[bool, int], list[Trial]] = {}
+    configs: dict[tuple[bool, int], dict[str, Any]] = {}
+    clean: dict[tuple[bool, int], list[Trial]] = {}
     lags: dict[str, int] = {}
     for run in runs:
         data = read_run(run.recording)
         overlay = run.condition.overlay["sim"]["priming"]
-        trials[(overlay["consistent"], overlay["blank"])] = data.trials
+        key = (overlay["consistent"], overlay["blank"])
+        configs[key] = {**configuration(data.trials), "largest_tick_lag": max(data.lags.values(), default=0)}
+        clean[key] = kept(data.trials)
         for module, lag in data.lags.items():
             lags[module] = max(lags.get(module, 0), lag)
-    configs = {key: configuration(ts) for key, ts in trials.items()}
-    for run in runs:
-        overlay = run.condition.overlay["sim"]["priming"]
-        configs[(overlay["consistent"], overlay["blank"])]["largest_tick_lag"] = max(
-            read_run(run.recording).lags.values(), default=0
-        )
-    amplitudes = {key: [t.amplitude() * 1000 for t in kept(ts)] for key, ts in trials.items()}
-    slope = trend({b: amplitudes[(False, b)] for (c, b) in sorted(trials) if not c})
+    amplitudes = {key: [t.amplitude() * 1000 for t in ts] for key, ts in clean.items()}
+    slope = trend({b: amplitudes[(False, b)] for (c, b) in sorted(clean) if not c})
     result = {
         "configurations": {config_name(c, b): configs[(c, b)] for (c, b) in sorted(configs)},
         "trend": slope,
         "claims": claims(configs, amplitudes, slope),
         "largest_tick_lag": lags,
     }
-    return result, {key: kept(ts) for key, ts in trials.items()}
+    return result, clean
 
 
 def analyse(runs: dict[str, list[Run]], out: Path, size: Size) -> dict[str, Any]:

@@ -111,10 +111,18 @@ def _number(value: Any) -> float | None:
 
 
 def _magnitude(values: list[Any]) -> float | None:
+    """|v| as sqrt of the squares summed left to right from 0.0.
+
+    Written out (not math.hypot, whose rounding is CPython's own) so that an implementation in
+    any language gets the same bits: PROTOCOL.md gives this formula.
+    """
     numbers = [_number(v) for v in values]
     if not numbers or any(n is None for n in numbers):
         return None
-    magnitude = math.hypot(*(n for n in numbers if n is not None))
+    total = 0.0
+    for n in numbers:
+        total += n * n  # type: ignore[operator]
+    magnitude = math.sqrt(total)
     return magnitude if math.isfinite(magnitude) else None
 
 

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import socket
 from pathlib import Path
 
 from services.runtime.declarations import DeclarationError, section
-from services.runtime.paths import ROOT, SCENARIOS
+from services.runtime.paths import ROOT, SCENARIOS, WIRING
 from services.runtime.schemas import registry
+from services.runtime.settings import Settings
 from services.runtime.wiring import WiringError, load
+from services.runtime.zenoh_session import mesh_ports
 
 
 def procfile_names(text: str) -> list[str]:
@@ -20,15 +23,16 @@ def procfile_names(text: str) -> list[str]:
     return names
 
 
-def check(scenario: str) -> list[str]:
+def check(scenario: str, procfile: Path = ROOT / "Procfile", mind_path: Path = WIRING) -> list[str]:
     """Every problem found, as a line naming the file and what is wrong (empty: all fits)."""
     problems: list[str] = []
     try:
         schemas = registry()
-        mind = load(schemas=schemas)
+        mind = load(mind_path, schemas=schemas)
     except (WiringError, ValueError) as exc:
         return [str(exc)]
-    procfile = ROOT / "Procfile"
+    if not procfile.is_file():
+        return [f"{procfile}: no such Procfile"]
     names = procfile_names(procfile.read_text())
     for name in mind.processes:
         if name not in names:
@@ -47,3 +51,24 @@ def check(scenario: str) -> list[str]:
         except (DeclarationError, ImportError, AttributeError, WiringError) as exc:
             problems.append(str(exc))
     return problems
+
+
+def taken_ports(settings: Settings, processes: list[str]) -> list[str]:
+    """The default mesh's ports that something already listens on, as lines naming the process.
+
+    honcho would start the set anyway and each process would fail alone; one clear line first
+    is kinder. With ZENOH_CONFIG the endpoints are the file's business, so nothing is probed.
+    """
+    if settings.zenoh_config:
+        return []
+    mind = load(settings.mind_path())
+    ports = mesh_ports(settings, mind.processes)
+    taken = []
+    for name in [p for p in mind.processes if p in processes]:
+        with socket.socket() as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as a listener does: TIME_WAIT is no conflict
+            try:
+                probe.bind(("127.0.0.1", ports[name]))
+            except OSError:
+                taken.append(f"{name}: port {ports[name]} is in use")
+    return taken

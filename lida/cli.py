@@ -13,7 +13,7 @@ from services.runtime.paths import ROOT
 def _run(args: argparse.Namespace) -> int:
     from services.runtime.settings import SettingsError, from_env
 
-    from .check import check
+    from .check import check, procfile_names, taken_ports
 
     os.chdir(ROOT)
     try:
@@ -21,7 +21,19 @@ def _run(args: argparse.Namespace) -> int:
     except SettingsError as exc:
         print(f"lida run: {exc}", file=sys.stderr)
         return 2
-    problems = check(settings.scenario)
+    procfile = Path(args.procfile).resolve() if args.procfile else ROOT / "Procfile"
+    problems = check(settings.scenario, procfile, settings.mind_path())
+    if not problems:
+        names = procfile_names(procfile.read_text())
+        unknown = [p for p in args.processes if p not in names]
+        problems = [f"{procfile}: no process {p!r}" for p in unknown]
+        taken = taken_ports(settings, args.processes or names)
+        if taken:
+            problems += taken
+            problems.append(
+                f"another mind (or program) holds the mesh's ports from LIDA_ZENOH_PORT={settings.zenoh_port}: "
+                "give this one its own with LIDA_ZENOH_PORT=<another base> or a ZENOH_CONFIG"
+            )
     if problems:
         print("lida run: the mind would not start:\n  " + "\n  ".join(problems), file=sys.stderr)
         return 2
@@ -29,11 +41,12 @@ def _run(args: argparse.Namespace) -> int:
     ticks = f"{settings.ticks} ticks" if settings.ticks else "until Ctrl-C"
     print(
         f"lida run: {settings.scenario} scenario, {settings.pacing} pacing, {ticks}, "
-        f"recording to {settings.recording_path()}",
+        f"recording to {settings.recording_path()}" + (f", processes from {procfile}" if args.procfile else ""),
         file=sys.stderr,
     )
     # The environment goes to honcho as it is: every process applies the same defaults (settings.py).
-    os.execv(str(honcho), [str(honcho), "start", "-f", str(ROOT / "Procfile"), *args.processes])
+    # The processes start in the checkout's root (the cwd), whichever folder the Procfile is in.
+    os.execv(str(honcho), [str(honcho), "start", "-f", str(procfile), *args.processes])
     return 0
 
 
@@ -161,6 +174,11 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="start the whole mind with honcho (settings from the environment)")
     run.add_argument("processes", nargs="*", help="only these Procfile processes (default: all)")
+    run.add_argument(
+        "--procfile",
+        metavar="FILE",
+        help="another Procfile: the same processes, some run by other programs (e.g. Procfile.rust)",
+    )
     run.set_defaults(func=_run)
     check = sub.add_parser("check", help="check schemas, mind.toml, the Procfile and a scenario before launch")
     check.add_argument("--scenario", default=os.environ.get("LIDA_SCENARIO", "grip"))

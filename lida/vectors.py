@@ -62,6 +62,23 @@ SPECS: tuple[Spec, ...] = (
     Spec("sensory_memory", "lift", 3000, 300),
     Spec("sensory_memory", "push", 6000, 120),
     Spec("sensory_memory", "priming", 3000, 600),
+    # The grip's cognitive cycle end to end: the behavior reaches the SMS at tick 335-342, the
+    # expectation codelet's initial, holding and final check points are broadcast by tick 1324.
+    Spec("sim", "grip", 3000, 700),
+    Spec("perception", "grip", 3000, 300),
+    Spec("workspace", "grip", 3000, 300),
+    Spec("global_workspace", "grip", 3000, 300),
+    Spec("procedural", "grip", 3000, 300),
+    Spec("sms", "grip", 3000, 300),
+    # One more scenario each where it exercises more of the core.
+    Spec("sim", "push", 6000, 250),
+    Spec("perception", "push", 6000, 120),
+    Spec("workspace", "push", 6000, 120),
+    Spec("global_workspace", "lift", 6000, 600),
+    Spec("procedural", "lift", 6000, 600),
+    Spec("sms", "lift", 3000, 300),
+    Spec("sms", "push", 6000, 120),
+    Spec("sms", "priming", 3000, 600),
 )
 
 
@@ -154,9 +171,140 @@ def generate(specs: Iterable[Spec] = SPECS) -> dict[str, str]:
     return dict(sorted(files.items()))
 
 
+def replay(module: str, table: dict[str, Any], seed: int, steps: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A fresh core of `module`, built from its declaration table alone, stepped at every scheduled tick
+    through the last of `steps` with their inputs (none at a tick not in them); its steps as in a file."""
+    from services.runtime.declarations import build
+    from services.runtime.envelope import Message
+    from services.runtime.wiring import wiring
+
+    core_cls = wiring()[module].core_class()
+    core = core_cls(build(core_cls.Params, table, Path(f"<{module}>"), module), module_seed(seed, module))
+    given = {s["tick"]: s["inputs"] for s in steps}
+    out: list[dict[str, Any]] = []
+    tick, last = core.first_tick(), max(given, default=-1)
+    while tick <= last:
+        raw = given.pop(tick, {})
+        inputs = {
+            port: [Message(m["schema"], m["version"], m["src"], m["seq"], m["tick"], m["body"], m["key"]) for m in ms]
+            for port, ms in raw.items()
+        }
+        outputs = {channel: _plain(bodies) for channel, bodies in core.step(tick, inputs).items() if bodies}
+        if raw or outputs:
+            out.append({"tick": tick, "inputs": raw, "outputs": outputs})
+        tick = core.next_step_tick(tick)
+    core.stop()
+    if given:
+        raise ValueError(f"{module}: inputs at ticks it does not step: {sorted(given)[:5]}")
+    return out
+
+
+# Declarations written for coverage, over the inputs of a real run: every detector op and source
+# form over each world's frames, and the behavior network over the lift's broadcasts.
+def _detectors(*rows: tuple[Any, ...]) -> list[dict[str, Any]]:
+    out = []
+    for name, source, op, *thresholds in rows:
+        row: dict[str, Any] = {"name": name, "source": source, "op": op}
+        if op not in ("present", "value"):
+            row["thresholds"] = list(thresholds)
+        out.append(row)
+    return out
+
+
+SYNTHETIC: tuple[tuple[str, str, str, int, int, dict[str, Any]], ...] = (
+    # (module, name, the scenario whose inputs it takes, ticks, max steps, what the table changes)
+    (
+        "sensory_memory",
+        "detectors-arm",
+        "lift",
+        3000,
+        300,
+        {
+            "detectors": _detectors(
+                ("force", "wrist_force", "value"),
+                ("force_z", "wrist_force.2", "value"),
+                ("force_x_gt", "wrist_force.0", "gt", -0.5),
+                ("joint_max", "joints.*", "value"),
+                ("joint_prefix_lt", "joints.joint*", "lt", 1.0),
+                ("aperture_outside", "aperture", "outside", 0.0, 0.04),  # 0.04 itself is outside: [a, b) is half open
+                ("beam_lt_aperture_plus", "beam", "lt", "aperture + 0.001"),
+                ("beam_gt_aperture_sci", "beam", "gt", "aperture - 3.5e-2"),
+                ("beam_gt_feedback", "beam", "gt", "feedback.hand_z - 0.0"),
+                ("hand_z", "feedback.hand_z", "value"),
+                ("feedback_present", "feedback.*", "present"),
+                ("stop", "stimuli:stop", "present"),
+                ("nearest_distance_between", "vision.nearest.distance", "between", 0.0, 0.2),
+                ("vision_count", "vision.count", "value"),
+                ("touch_outside", "touch.*", "outside", 0, 0.1),
+                ("ir_max", "ir.*", "value"),
+                ("wrist_steady", "wrist_force", "steady", 0.5),
+                ("hand_initial", "feedback.hand_z", "initial", 0.01),
+                ("hand_moved", "feedback.*", "moved", 0.005),
+                ("missing_value", "nothing.here", "value"),
+                ("missing_lt", "nothing", "lt", 1),
+                ("missing_present", "stimuli:nothing", "present"),
+            )
+        },
+    ),
+    (
+        "sensory_memory",
+        "detectors-wheeled",
+        "push",
+        6000,
+        120,
+        {
+            "detectors": _detectors(
+                ("front_lt", "distance.front_*", "lt", 0.2),
+                ("nearest_any", "distance.*", "value"),
+                ("front_left_anywhere", "*.front_left", "value"),
+                ("bump", "bump", "present"),
+                ("bump_gt", "bump", "gt", 0.5),
+                ("distance_steady", "distance.*", "steady", 0.001),
+                ("distance_initial", "distance.*", "initial", 0.01),
+                ("distance_moved", "distance.*", "moved", 0.05),
+                ("stuck_outside", "stuck", "outside", 0, 0.5),
+            )
+        },
+    ),
+    (
+        "sensory_memory",
+        "detectors-finger",
+        "priming",
+        3000,
+        600,
+        {
+            "detectors": _detectors(
+                ("display_max", "display.*", "value"),
+                ("red_any", "display.red_*", "gt", 0.5),
+                ("ur_x", "places.ur_x", "value"),
+                ("finger_x_between", "finger.x", "between", "places.dl_x - 0.01", "places.ur_x + 0.01"),
+                ("finger_steady", "finger.*", "steady", 0.0005),
+                ("finger_home", "finger.*", "initial", 0.002),
+                ("finger_moved", "finger.*", "moved", 0.01),
+            )
+        },
+    ),
+    (
+        "procedural",
+        "lift-behavior_network",
+        "lift",
+        6000,
+        600,
+        {"selection": "behavior_network", "behavior_network": {"goals": ["holding"], "protected_goals": ["stop"]}},
+    ),
+)
+
+
 def _synthetic() -> dict[str, str]:
-    """Vectors of declarations written for coverage (none yet)."""
-    return {}
+    """The coverage vectors: a real run's inputs to the module, replayed through the changed declaration."""
+    files = {}
+    for module, name, scenario, ticks, max_steps, change in SYNTHETIC:
+        recorded = record(scenario, ticks, [module])[module]
+        table = {**declaration_of(scenario).get(module, {}), **change}
+        steps = replay(module, table, SEED, recorded)
+        spec = Spec(module, name, ticks, max_steps)
+        files[f"{module}/{name}.json"] = _dumps(vector(spec, steps, {module: table}))
+    return files
 
 
 def write(out: Path, files: dict[str, str]) -> None:

@@ -162,6 +162,28 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _conformance(args: argparse.Namespace) -> int:
+    from .conformance import main as conformance
+
+    rest = args.command_line
+    if "--" not in rest:
+        raise SystemExit("lida conformance: put the candidate's command after --, e.g. "
+                         "lida conformance sensory_memory -- bin/native sensory_memory")
+    split = rest.index("--")
+    options, command = rest[:split], rest[split + 1 :]
+    if options:  # options given after MODULE: parse them where argparse expects them, before it
+        args = parser().parse_args(["conformance", *options, args.module, "--"])
+    pacings = ["lockstep", "realtime"] if args.pacing == "both" else [args.pacing]
+    recording = Path(args.recording) if args.recording else None
+    return conformance(args.module, command, recording, pacings, args.ticks, args.scenario, args.seed, Path(args.out))
+
+
+def _vectors(args: argparse.Namespace) -> int:
+    from .vectors import main as vectors
+
+    return vectors(args.rest)
+
+
 def _bench(args: argparse.Namespace) -> int:
     from .bench import main as bench
 
@@ -235,6 +257,27 @@ def parser() -> argparse.ArgumentParser:
     mend.add_argument("file")
     mend.add_argument("out")
     mend.set_defaults(func=_recover)
+    conformance = sub.add_parser(
+        "conformance",
+        help="check a program that replaces one module against a recording, over real Zenoh (PROTOCOL.md)",
+        description="Start COMMAND as MODULE, stand in for the rest of the mind, play its recorded inputs in "
+        "lockstep and realtime, and check its outputs, watermarks, manifests, seqs, health, liveliness and "
+        "survival of bad input. Example: lida conformance sensory_memory -- bin/native sensory_memory",
+    )
+    conformance.add_argument("module", help="the module it replaces (a name in mind.toml)")
+    conformance.add_argument("command_line", nargs=argparse.REMAINDER, metavar="-- COMMAND...",
+                             help="the candidate's command line")
+    conformance.add_argument("--recording", help="a lockstep recording of the whole mind (default: made once, here)")
+    conformance.add_argument("--pacing", choices=["lockstep", "realtime", "both"], default="both")
+    conformance.add_argument("--scenario", default="grip", help="the reference run's scenario (default grip)")
+    conformance.add_argument("--ticks", type=_positive, default=1500, help="the reference run's ticks (default 1500)")
+    conformance.add_argument("--seed", type=int, default=0)
+    conformance.add_argument("--out", default="out/conformance", help="reference and logs (default out/conformance)")
+    conformance.set_defaults(func=_conformance)
+    vectors = sub.add_parser("vectors", help="write or check the shared test vectors (protocol/vectors)",
+                             add_help=False)
+    vectors.add_argument("rest", nargs=argparse.REMAINDER)
+    vectors.set_defaults(func=_vectors)
     bench = sub.add_parser("bench", help="measure latency, lockstep speed, realtime CPU and lag, realtime reliability")
     bench.add_argument("--ticks", type=int, default=5000, help="lockstep ticks of the grip scenario (default 5000)")
     bench.add_argument("--messages", type=int, default=2000, help="messages for the latency test (default 2000)")

@@ -116,7 +116,12 @@ def build_recorded_core(recording: Recording, module: str) -> Core:
 
 def replay(path: Path, module: str) -> ReplayResult:
     """Replay one module of a recording; see the module docstring."""
-    recording = Recording.open(path)
+    return replay_recording(Recording.open(path), module)
+
+
+def replay_recording(recording: Recording, module: str) -> ReplayResult:
+    """Replay one module of a recording already read (or gathered by a conformance run)."""
+    path = recording.path
     mind = recording.wiring()
     if module not in mind.modules:
         raise ReplayError(f"{path}: no module {module!r} in the recorded mind; modules: {', '.join(mind.names)}")

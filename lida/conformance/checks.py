@@ -1,0 +1,227 @@
+"""The checks of one candidate run: each returns the failures it found, as lines a person can act on.
+
+Lockstep makes a module's outputs, watermarks and manifests a function of its inputs, so they
+are compared with the recording exactly (the first difference, with the path of the field).
+Realtime makes only the rules checkable: the schedule, seqs, manifests that name what was
+sent, and, where the module has a Python core, outputs that core reproduces from the manifests.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Any
+
+from recorder.replay import Recording, _diff, replay_recording
+from services.runtime.envelope import DecodeError, Message, decode
+from services.runtime.schemas import registry
+
+from .plan import Plan
+from .session import Run
+from .wire import Captured, Liveliness
+
+HEALTH_GAP_S = 3.0  # health is about once a second; more than this between two is a fault
+
+
+@dataclass
+class Outcome:
+    """The checks' verdict on one run, and the figures worth printing."""
+
+    pacing: str
+    failures: list[str] = field(default_factory=list)
+    figures: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+@dataclass
+class Heard:
+    """The candidate's messages, decoded and validated, by channel, in arrival order."""
+
+    by_channel: dict[str, list[tuple[float, Message]]]
+    problems: list[str]
+
+
+def hear(plan: Plan, captured: list[Captured]) -> Heard:
+    """Decode and validate every captured message; keys, envelopes and schemas that are wrong are problems."""
+    channels = {*plan.mind[plan.module].publishes, "watermark", "manifest", "health"}
+    if plan.is_clock:
+        channels.add("clock")
+    by_channel: dict[str, list[tuple[float, Message]]] = defaultdict(list)
+    problems: list[str] = []
+    prefix = f"{plan.prefix}/{plan.module}/"
+    for item in captured:
+        channel = item.key[len(prefix) :] if item.key.startswith(prefix) else item.key
+        if channel not in channels:
+            problems.append(f"{item.key}: not a channel of {plan.module} (mind.toml publishes {sorted(channels)})")
+            continue
+        try:
+            message = decode(item.payload, item.key)
+        except DecodeError as exc:
+            problems.append(f"{item.key}: {exc}")
+            continue
+        schema = registry()[plan.mind.schema_of(plan.module, channel)]
+        reason = schema.errors(message)
+        if reason is not None:
+            problems.append(f"{item.key} seq {message.seq} (tick {message.tick}): {reason}")
+        elif message.src != plan.module:
+            problems.append(f"{item.key} seq {message.seq}: src {message.src!r}, expected {plan.module!r}")
+        else:
+            by_channel[channel].append((item.at, message))
+    return Heard(dict(by_channel), problems)
+
+
+def common(plan: Plan, run: Run, heard: Heard, alive: Liveliness) -> list[str]:
+    """What every run must show, whatever the pacing."""
+    failures = list(heard.problems[:5])
+    if run.stall:
+        failures.append(run.stall)
+    early = [m for ms in heard.by_channel.values() for at, m in ms if at < run.barrier_at]
+    if early:
+        first = min(early, key=lambda m: m.tick)
+        failures.append(f"published before the start-up barrier opened (first: {first.key} seq {first.seq}); "
+                        "publish nothing until every process of the mind holds its liveliness token")
+    failures += _seqs(heard)
+    failures += _survival(plan, run, alive)
+    failures += _health(run, heard)
+    return failures
+
+
+def _seqs(heard: Heard) -> list[str]:
+    failures = []
+    for channel, messages in sorted(heard.by_channel.items()):
+        for index, (_, message) in enumerate(messages):
+            if message.seq != index:
+                failures.append(f"{channel}: seq {message.seq} where {index} was due (seq counts from 0, "
+                                "one per message on each channel, with no gaps)")
+                break
+    return failures
+
+
+def _survival(plan: Plan, run: Run, alive: Liveliness) -> list[str]:
+    failures = []
+    gone = alive.deleted.get(plan.module)
+    if run.exited_before_signal and not (plan.is_clock and not run.stall):
+        failures.append(f"it exited (code {run.exit_code}) before it was sent SIGTERM; a module runs until stopped")
+    elif gone is not None and run.signalled_at and gone < run.signalled_at:
+        failures.append("its liveliness token went before it was sent SIGTERM")
+    if run.exit_code is None:
+        failures.append("it did not exit within 10 s of SIGTERM")
+    elif run.exit_code != 0:
+        failures.append(f"it exited with code {run.exit_code}; expected 0 (after SIGTERM, or the clock at its end)")
+    return failures
+
+
+def _health(run: Run, heard: Heard) -> list[str]:
+    healths = heard.by_channel.get("health", [])
+    if not healths:
+        return ["no health message"]
+    failures = []
+    gaps = [b - a for (a, _), (b, _) in zip(healths, healths[1:], strict=False)]
+    if gaps and max(gaps) > HEALTH_GAP_S:
+        failures.append(f"health went {max(gaps):.1f} s without a message (it is due about once a second)")
+    body = healths[-1][1].body
+    if body["pacing"] != run.pacing:
+        failures.append(f"health says pacing {body['pacing']!r} in a {run.pacing} run")
+    if body["invalid"] != len(run.invalid_sent):
+        failures.append(f"health counts {body['invalid']} invalid messages; it was sent {len(run.invalid_sent)} "
+                        f"({', '.join(run.invalid_sent)})")
+    if body["msgs_in"] != run.sent:
+        failures.append(f"health counts msgs_in {body['msgs_in']}; it was sent {run.sent} on the keys it subscribes")
+    if body["dropped"]:
+        failures.append(f"health counts {body['dropped']} dropped messages")
+    return failures
+
+
+def lockstep(plan: Plan, run: Run, heard: Heard, done: Liveliness) -> list[str]:
+    """Lockstep: outputs, watermarks and manifests exactly as recorded; the done token at the end."""
+    failures = []
+    for channel, recorded in sorted(plan.outputs.items()):
+        got = [m for _, m in heard.by_channel.get(channel, [])]
+        failures += _compare_messages(channel, got, recorded)
+    watermarks = [m for _, m in heard.by_channel.get("watermark", [])]
+    failures += _compare_messages("watermark", watermarks, plan.watermarks)
+    manifests = [m for _, m in heard.by_channel.get("manifest", [])]
+    failures += _compare_messages("manifest", manifests, plan.manifests)
+    if watermarks and not watermarks[-1].body["final"]:
+        failures.append(f"no final watermark (the last promised through {watermarks[-1].body['through']})")
+    if not plan.is_clock and plan.module not in done.put:
+        failures.append(f"no {plan.prefix}/done/{plan.module} token after the final watermark")
+    return failures
+
+
+def _compare_messages(channel: str, got: list[Message], recorded: list[Message]) -> list[str]:
+    """The first difference between two message lists: tick, seq and body."""
+    for index, (g, w) in enumerate(zip(got, recorded, strict=False)):
+        if (g.tick, g.seq) != (w.tick, w.seq):
+            return [f"{channel}[{index}]: tick {g.tick} seq {g.seq}, recorded tick {w.tick} seq {w.seq}"]
+        if g.body != w.body:
+            return [f"{channel}[{index}] (tick {g.tick}): {_diff(g.body, w.body)}"]
+    if len(got) != len(recorded):
+        where = recorded[len(got)] if len(got) < len(recorded) else got[len(recorded)]
+        return [f"{channel}: {len(got)} messages, recorded {len(recorded)} (first unmatched at tick {where.tick})"]
+    return []
+
+
+def realtime(plan: Plan, run: Run, heard: Heard) -> tuple[list[str], dict[str, Any]]:
+    """Realtime: no watermarks, steps on the schedule, manifests of what was sent, outputs the core reproduces."""
+    failures = []
+    if heard.by_channel.get("watermark"):
+        failures.append("watermarks in a realtime run (only lockstep has them)")
+    stepped = [m for c, ms in heard.by_channel.items() if c not in ("health", "watermark", "clock") for _, m in ms]
+    off = [m for m in stepped if (m.tick - plan.phase) % plan.period]
+    if off:
+        schedule = f"period {plan.period}, phase {plan.phase}"
+        failures.append(f"{off[0].key} at tick {off[0].tick}: not a step tick ({schedule})")
+    failures += _manifests_name_what_was_sent(run, heard)
+    healths = [m.body for _, m in heard.by_channel.get("health", [])]
+    figures = {
+        "steps": healths[-1]["steps"] if healths else 0,
+        "max tick_lag": max((h["tick_lag"] for h in healths), default=0),
+        "skipped": healths[-1]["skipped"] if healths else 0,
+    }
+    if not stepped:
+        failures.append("it published nothing in realtime")
+    if plan.mind[plan.module].core and not failures:
+        failures += _reproduced(plan, run, heard, figures)
+    return failures, figures
+
+
+def _manifests_name_what_was_sent(run: Run, heard: Heard) -> list[str]:
+    sent = {(m.key, m.seq): m for m in run.inputs}
+    consumed: set[tuple[str, int]] = set()
+    for _, manifest in heard.by_channel.get("manifest", []):
+        items = manifest.body["consumed"]
+        if not items:
+            return [f"manifest at tick {manifest.tick} lists nothing (publish one only on steps that consumed)"]
+        for item in items:
+            ident = (item["key"], item["seq"])
+            original = sent.get(ident)
+            if original is None or original.tick != item["tick"]:
+                return [f"manifest at tick {manifest.tick}: {item['key']} seq {item['seq']} tick {item['tick']} "
+                        "was never sent to it"]
+            if ident in consumed:
+                return [f"manifest at tick {manifest.tick}: {item['key']} seq {item['seq']} consumed twice"]
+            consumed.add(ident)
+    return []
+
+
+def _reproduced(plan: Plan, run: Run, heard: Heard, figures: dict[str, Any]) -> list[str]:
+    """Replay the module's Python core on what the candidate's manifests say it consumed."""
+    by_key: dict[str, list[Message]] = defaultdict(list)
+    for message in run.inputs:
+        by_key[message.key].append(message)
+    for _, messages in heard.by_channel.items():
+        for _, message in messages:
+            by_key[message.key].append(message)
+    by_key_seq = {(m.key, m.seq): m for ms in by_key.values() for m in ms}
+    meta = {**plan.run, "pacing": "realtime", "ticks": str(run.ticks)}
+    recording = Recording(plan.path, meta, plan.files, by_key_seq, dict(by_key))
+    result = replay_recording(recording, plan.module)
+    figures["outputs reproduced by the Python core"] = f"{result.compared - len(result.mismatches)}/{result.compared}"
+    if result.ok:
+        return []
+    note = "" if not figures["skipped"] else f" ({figures['skipped']} steps skipped: the core stepped them anyway)"
+    return [f"the Python core, fed what its manifests list, gives other outputs{note}: {result.mismatches[0]}"]

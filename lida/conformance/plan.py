@@ -1,0 +1,143 @@
+"""What a reference recording says one module must do: the inputs to play, the outputs to expect.
+
+The recording is of the whole mind in lockstep, the module under test run by its original
+implementation. Its producers' messages and watermarks are what the candidate is fed; its own
+recorded outputs, watermarks and manifests are what the candidate must publish, exactly, since
+lockstep makes them a function of the inputs alone.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from recorder.reader import Recorded, metadata, read
+from services.runtime import declarations
+from services.runtime.envelope import Message, encode
+from services.runtime.paths import ROOT
+from services.runtime.wiring import Wiring
+from services.runtime.wiring import load as load_wiring
+
+
+class PlanError(ValueError):
+    """The recording cannot serve as a reference for this module (the message says why)."""
+
+
+@dataclass(frozen=True)
+class Event:
+    """One recorded input of the candidate: released when the candidate's promise reaches `gate`."""
+
+    gate: int  # a data message's tick; a watermark's `through`
+    key: str
+    payload: bytes
+    message: Message
+
+
+@dataclass
+class Plan:
+    """The candidate's part of a recorded lockstep run."""
+
+    module: str
+    path: Path
+    run: dict[str, str]
+    files: dict[str, str]
+    mind: Wiring
+    scenario: str  # what to give the candidate as LIDA_SCENARIO
+    period: int
+    phase: int
+    inputs: list[Event]  # data on the keys it consumes and its producers' watermarks, in arrival order
+    outputs: dict[str, list[Message]]  # its data channels, recorded
+    watermarks: list[Message]
+    manifests: list[Message]
+
+    @property
+    def prefix(self) -> str:
+        return f"lida/{self.run['agent']}"
+
+    @property
+    def ticks(self) -> int:
+        return int(self.run["ticks"])
+
+    @property
+    def is_clock(self) -> bool:
+        return self.mind.clock == self.module
+
+    def key(self, module: str, channel: str) -> str:
+        return f"{self.prefix}/{module}/{channel}"
+
+    def data_inputs(self, last_tick: int) -> list[Event]:
+        """The data messages (no watermarks) stamped at or before `last_tick`, by tick then arrival."""
+        data = [e for e in self.inputs if not e.key.endswith("/watermark") and e.message.tick <= last_tick]
+        return sorted(data, key=lambda e: e.message.tick)
+
+
+def _schedule(mind: Wiring, module: str, table: dict[str, Any]) -> tuple[int, int]:
+    """The module's period and phase: its Python core's parameters if it has one, else the table's."""
+    if mind[module].core:
+        params = declarations.build(mind[module].core_class().Params, table, Path("<recording>"), module)
+        return params.period, params.phase
+    return int(table.get("period", 1)), int(table.get("phase", 0))
+
+
+def _scenario_for(run: dict[str, str], declaration: dict[str, Any], folder: Path, text: str) -> str:
+    """A LIDA_SCENARIO that gives the candidate the recorded declaration (the checkout's file, or a copy)."""
+    shipped = ROOT / run.get("scenario_file", "")
+    if shipped.is_file() and declarations.read(shipped) == declaration:
+        return str(shipped)
+    copy = folder / "scenario.toml"
+    copy.write_text(text)
+    if declarations.read(copy) == declaration:
+        return str(copy)
+    raise PlanError(
+        f"the recorded declaration of {run.get('scenario')!r} is not what its file gives now; "
+        "record the reference again"
+    )
+
+
+def load(path: Path, module: str, folder: Path) -> Plan:
+    """Read the recording and pick out the module's part; `folder` may receive a scenario copy."""
+    meta = metadata(path)
+    if "lida.run" not in meta or "lida.files" not in meta:
+        raise PlanError(f"{path}: no lida.run / lida.files metadata; was it written by the recorder?")
+    run, files = meta["lida.run"], meta["lida.files"]
+    if run.get("pacing") != "lockstep":
+        raise PlanError(f"{path}: a {run.get('pacing')} recording; the reference must be a lockstep one")
+    mind = load_wiring(Path(f"{path}#mind.toml"), text=files["mind"])
+    if module not in mind.modules:
+        raise PlanError(f"{path}: no module {module!r} in the recorded mind; modules: {', '.join(mind.names)}")
+    if (ROOT / "mind.toml").read_text() != files["mind"]:
+        raise PlanError(f"{path}: recorded with another mind.toml than this checkout's; record the reference again")
+    declaration = json.loads(files["declaration"])
+    scenario = _scenario_for(run, declaration, folder, files["scenario"])
+    period, phase = _schedule(mind, module, declaration.get(module, {}))
+    prefix = f"lida/{run['agent']}"
+    wiring = mind[module]
+    data_keys = {f"{prefix}/{i.module}/{i.channel}" for i in wiring.inputs}
+    watermark_keys = {f"{prefix}/{m}/watermark" for m in wiring.producers}
+    own = {f"{prefix}/{module}/{c}": c for c in wiring.publishes}
+    plan = Plan(module, path, run, files, mind, scenario, period, phase, [], {c: [] for c in wiring.publishes}, [], [])
+    for rec in read(path):
+        _take(plan, rec, data_keys, watermark_keys, own)
+    if not plan.watermarks:
+        raise PlanError(f"{path}: {module} published no watermark in the recording")
+    return plan
+
+
+def _take(plan: Plan, rec: Recorded, data: set[str], watermarks: set[str], own: dict[str, str]) -> None:
+    message = rec.message
+    if rec.topic in data:
+        plan.inputs.append(Event(message.tick, rec.topic, _payload(message), message))
+    elif rec.topic in watermarks:
+        plan.inputs.append(Event(message.body["through"], rec.topic, _payload(message), message))
+    elif rec.topic in own:
+        plan.outputs[own[rec.topic]].append(message)
+    elif rec.topic == plan.key(plan.module, "watermark"):
+        plan.watermarks.append(message)
+    elif rec.topic == plan.key(plan.module, "manifest"):
+        plan.manifests.append(message)
+
+
+def _payload(message: Message) -> bytes:
+    return encode(message)

@@ -371,8 +371,83 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _short(value: Any) -> str:
+    """A number as the table shows it (floats to 6 significant digits)."""
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_short(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_short(v) for v in value) + "]"
+    return str(value)
+
+
+def _cut(text: str, limit: int = 110) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def summary(schema: str, body: dict[str, Any]) -> str:
+    """One line saying what a body holds (the timeline's last column)."""
+    if schema == "watermark":
+        return f"through {body['through']}, seqs {_short(body['seqs'])}, final {str(body['final']).lower()}"
+    if schema == "manifest":
+        items = [
+            f"{c['port']} <- {c['key'].split('/', 2)[-1]} seq {c['seq']} (tick {c['tick']})" for c in body["consumed"]
+        ]
+        return "consumed " + "; ".join(items)
+    if schema == "sensor_frame":
+        parts = [
+            f"vision {len(value.get('objects', []))} object(s)" if name == "vision" else f"{name} {_short(value)}"
+            for name, value in body.items()
+        ]
+        return _cut("; ".join(parts))
+    if schema == "features":
+        return _cut("features " + _short(body["features"]))
+    if schema == "dorsal":
+        values = body["values"]
+        shown = ", ".join(f"{k} {_short(values[k])}" for k in list(values)[:4])
+        return _cut(f"frame_tick {body.get('frame_tick')}; {len(values)} values: {shown}, ...")
+    if schema == "health":
+        return _cut(", ".join(f"{k} {_short(v)}" for k, v in body.items()), 200)
+    return _cut(_short(body))
+
+
 def timeline(path: Path, module: str, first: int, last: int) -> str:
-    raise NotImplementedError
+    """What `module` sent and what it received (its data inputs and, in lockstep, its producers'
+    watermarks; in realtime the clock) with envelope ticks first..last, in the order the recorder
+    received them (each publisher's own order), as a markdown table."""
+    from recorder.reader import read
+    from recorder.replay import Recording
+
+    recording = Recording.open(path)
+    mind, prefix = recording.wiring(), recording.prefix
+    wired = mind[module]
+    consumed = {f"{prefix}/{i.module}/{i.channel}": i.port for i in wired.inputs}
+    lockstep = recording.run.get("pacing") == "lockstep"
+    if lockstep:
+        consumed |= {f"{prefix}/{m}/watermark": "(watermark)" for m in wired.producers}
+    elif module != mind.clock:
+        consumed[f"{prefix}/{mind.clock}/clock"] = "(clock)"
+    own = f"{prefix}/{module}/"
+    rows = [
+        "| # | dir | key | tick | seq | body |",
+        "|---|-----|-----|------|-----|------|",
+    ]
+    n = 0
+    for rec in read(path):
+        m = rec.message
+        if not first <= m.tick <= last:
+            continue
+        if rec.topic.startswith(own):
+            direction = "out"
+        elif rec.topic in consumed:
+            direction = "in"
+        else:
+            continue
+        n += 1
+        text = summary(m.schema, m.body).replace("|", "\\|")
+        rows.append(f"| {n} | {direction} | `{rec.topic}` | {m.tick} | {m.seq} | {text} |")
+    return "\n".join(rows) + "\n"
 
 
 __all__ = ["SPECS", "Spec", "check", "generate", "main", "module_seed", "record", "timeline"]

@@ -24,6 +24,7 @@ from .plan import Plan, PlanError, load
 from .session import CandidateFailed, Session
 
 REALTIME_TICKS = 3000
+SHOWN = 6  # failures printed per pacing: the first ones say the most
 
 
 def reference(scenario: str, ticks: int, seed: int, out: Path) -> Path:
@@ -67,7 +68,7 @@ def run_pacing(plan: Plan, command: list[str], pacing: str, ticks: int, folder: 
         outcome.figures.update(figures)
     outcome.figures["token after"] = f"{run.token_after_s:.2f} s"
     outcome.figures["played in"] = f"{run.ended_at - run.played_at:.1f} s"
-    outcome.figures["bad inputs survived"] = len(run.invalid_sent)
+    outcome.figures["bad inputs sent"] = len(run.invalid_sent)
     if not outcome.ok:
         outcome.figures["log"] = str(run.log)
     return outcome
@@ -94,8 +95,10 @@ def main(module: str, command: list[str], recording: Path | None, pacings: list[
         outcome = run_pacing(plan, command, pacing, length, out / f"{module}-{pacing}")
         figures = ", ".join(f"{k} {v}" for k, v in outcome.figures.items())
         print(f"  {pacing}: {'ok' if outcome.ok else 'FAILED'} ({figures})")
-        for line in outcome.failures:
+        for line in outcome.failures[:SHOWN]:
             print("    " + line.replace("\n", "\n    "))
+        if len(outcome.failures) > SHOWN:
+            print(f"    ... and {len(outcome.failures) - SHOWN} more")
         failed += not outcome.ok
     print(f"conformance {module}: {'conforms' if not failed else 'does not conform'}")
     return 1 if failed else 0

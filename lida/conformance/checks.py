@@ -104,7 +104,8 @@ def _survival(plan: Plan, run: Run, alive: Liveliness) -> list[str]:
     failures = []
     gone = alive.deleted.get(plan.module)
     if run.exited_before_signal and not (plan.is_clock and not run.stall):
-        failures.append(f"it exited (code {run.exit_code}) before it was sent SIGTERM; a module runs until stopped")
+        failures.append(f"it exited (code {run.exit_code}) before it was sent SIGTERM; a module runs until stopped; "
+                        f"its last words:\n{run.last_words}")
     elif gone is not None and run.signalled_at and gone < run.signalled_at:
         failures.append("its liveliness token went before it was sent SIGTERM")
     if run.exit_code is None:
@@ -156,7 +157,10 @@ def _compare_messages(channel: str, got: list[Message], recorded: list[Message])
     """The first difference between two message lists: tick, seq and body."""
     for index, (g, w) in enumerate(zip(got, recorded, strict=False)):
         if (g.tick, g.seq) != (w.tick, w.seq):
-            return [f"{channel}[{index}]: tick {g.tick} seq {g.seq}, recorded tick {w.tick} seq {w.seq}"]
+            promise = ""
+            if channel == "watermark":
+                promise = f" (through {g.body.get('through')}, recorded through {w.body.get('through')})"
+            return [f"{channel}[{index}]: tick {g.tick} seq {g.seq}, recorded tick {w.tick} seq {w.seq}{promise}"]
         if g.body != w.body:
             return [f"{channel}[{index}] (tick {g.tick}): {_diff(g.body, w.body)}"]
     if len(got) != len(recorded):

@@ -52,6 +52,7 @@ class Run:
     exit_code: int | None = None
     stall: str = ""
     log: Path = Path()
+    last_words: str = ""  # the end of its output, when it exited unasked
 
 
 class CandidateFailed(RuntimeError):
@@ -255,6 +256,7 @@ class Session:
         if self.proc.poll() is not None:
             self.run.exited_before_signal = True
             self.run.exit_code = self.proc.returncode
+            self.run.last_words = self.log_tail(8)
             return
         self._wait_for(self._counted_everything, HEALTH_WAIT_S)
         self.run.signalled_at = time.monotonic()

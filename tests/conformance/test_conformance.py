@@ -1,0 +1,66 @@
+"""`lida conformance`: every Python module conforms; deliberately broken ones fail, saying how."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from tests.support.procs import ROOT
+
+from .conftest import LIDA, PYTHON_MODULES, conformance
+
+pytestmark = pytest.mark.e2e
+
+
+@pytest.mark.parametrize("module", sorted(PYTHON_MODULES))
+def test_every_python_module_conforms_in_both_pacings(module, grip_reference, tmp_path):
+    done = conformance(module, grip_reference, tmp_path, sys.executable, "-m", PYTHON_MODULES[module])
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "lockstep: ok" in done.stdout and "realtime: ok" in done.stdout
+    assert f"conformance {module}: conforms" in done.stdout
+
+
+BROKEN = {
+    "missing-watermark": "watermark[2]: tick 30 seq 2, recorded tick 20 seq 2 (through 30, recorded through 20)",
+    "wrong-seq": "seq 3 where 2 was due",
+    "late-output": "features[0]: tick 2 seq 0, recorded tick 1 seq 0",
+    "crash-on-bad-input": "before it was sent SIGTERM",
+    "no-barrier": "published before the start-up barrier opened",
+}
+
+
+@pytest.mark.parametrize("fault", sorted(BROKEN))
+def test_a_broken_candidate_fails_with_what_is_wrong(fault, grip_reference, tmp_path):
+    done = conformance("sensory_memory", grip_reference, tmp_path, sys.executable, "-m",
+                       "tests.support.broken_module", "sensory_memory", fault, pacing="lockstep")
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert BROKEN[fault] in done.stdout, done.stdout
+    assert "does not conform" in done.stdout
+
+
+def test_a_crash_shows_the_candidates_last_words(grip_reference, tmp_path):
+    done = conformance("sensory_memory", grip_reference, tmp_path, sys.executable, "-m",
+                       "tests.support.broken_module", "sensory_memory", "crash-on-bad-input", pacing="realtime")
+    assert done.returncode == 1
+    assert "RuntimeError: cannot handle decode on lida/a1/sim/sensors" in done.stdout
+    assert "health counts 0 invalid messages; it was sent 8" in done.stdout
+
+
+def test_a_program_that_never_joins_is_named(grip_reference, tmp_path):
+    done = conformance("procedural", grip_reference, tmp_path, sys.executable, "-c", "raise SystemExit(3)",
+                       pacing="lockstep")
+    assert done.returncode == 1
+    assert "exited with code 3 before declaring lida/a1/alive/procedural" in done.stdout
+
+
+def test_usage_errors_are_refused_plainly(grip_reference, tmp_path):
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([LIDA, "conformance", *args], cwd=ROOT, capture_output=True, text=True, timeout=60)
+
+    no_command = run("sms", "--recording", str(grip_reference))
+    assert no_command.returncode != 0 and "after --" in no_command.stderr
+    unknown = run("cortex", "--recording", str(grip_reference), "--out", str(tmp_path), "--", "true")
+    assert unknown.returncode == 2 and "no module 'cortex'" in unknown.stderr
+    assert "Traceback" not in unknown.stderr + no_command.stderr

@@ -1,0 +1,70 @@
+"""A module of the mind with one deliberate fault: what `lida conformance` must catch and explain.
+
+    python -m tests.support.broken_module MODULE FAULT
+
+runs MODULE's Python core in the standard shell, altered by FAULT (see FAULTS).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from services.runtime import service
+from services.runtime.shell import Shell
+from services.runtime.wiring import wiring
+
+FAULTS = {
+    "missing-watermark": "the third watermark is never published",
+    "wrong-seq": "the fifth data message skips a seq",
+    "late-output": "data outputs are stamped one tick late",
+    "crash-on-bad-input": "the first invalid message kills the process",
+    "no-barrier": "publishes a health message before the start-up barrier",
+}
+
+
+class BrokenShell(Shell):
+    """The standard shell with one fault switched on."""
+
+    fault = ""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._watermarks_published = 0
+        self._data_published = 0
+
+    def _publish(self, channel: str, tick: int, body: dict[str, Any]) -> None:
+        if channel == "watermark":
+            self._watermarks_published += 1
+            if self.fault == "missing-watermark" and self._watermarks_published == 3:
+                return
+        if channel in self.wiring.publishes:
+            self._data_published += 1
+            if self.fault == "wrong-seq" and self._data_published == 5:
+                self._seq[channel] = self._seq.get(channel, -1) + 1
+            if self.fault == "late-output":
+                tick += 1
+        super()._publish(channel, tick, body)
+
+    def _invalid(self, key: str, kind: str, reason: str) -> None:
+        if self.fault == "crash-on-bad-input":
+            raise RuntimeError(f"cannot handle {kind} on {key}: {reason}")
+        super()._invalid(key, kind, reason)
+
+    def _wait_for_mind(self) -> None:
+        if self.fault == "no-barrier":
+            self._publish_health()
+        super()._wait_for_mind()
+
+
+def main() -> None:
+    module, fault = sys.argv[1], sys.argv[2]
+    if fault not in FAULTS:
+        raise SystemExit(f"fault: expected one of {', '.join(FAULTS)}, got {fault!r}")
+    BrokenShell.fault = fault
+    service.Shell = BrokenShell  # type: ignore[misc] - the one shell, swapped for this test program only
+    service.run(module, wiring()[module].core_class())
+
+
+if __name__ == "__main__":
+    main()

@@ -137,8 +137,11 @@ def replay_recording(recording: Recording, module: str) -> ReplayResult:
         if wm.body["final"]:
             last = max(last, min(wm.body["through"], int(recording.run.get("ticks", 0)) or wm.body["through"]))
     result = ReplayResult(module)
-    rule = _lockstep(recording, mind, module) if recording.run.get("pacing") == "lockstep" else None
+    lockstep = recording.run.get("pacing") == "lockstep"
+    rule = _lockstep(recording, mind, module) if lockstep else None
+    promises = Promises(list(mind[module].publishes))
     tick = core.first_tick()
+    promises.promise(tick, tick - 1)
     while tick <= last:
         inputs = _inputs(recording, manifests.get(tick), result)
         if rule is not None:
@@ -146,10 +149,59 @@ def replay_recording(recording: Recording, module: str) -> ReplayResult:
         produced = {c: [_normal(b) for b in bodies] for c, bodies in core.step(tick, inputs).items() if bodies}
         expected = {c: bodies for c, bodies in outputs.get(tick, {}).items()}
         _compare(result, tick, produced, expected)
+        promises.count(produced)
+        promises.promise(tick, core.next_output_tick(tick) - 1)
         result.steps += 1
         result.last_tick = tick
         tick = core.next_step_tick(tick)
+    recorded = recording.by_key.get(f"{prefix}/{module}/watermark", [])
+    if lockstep:
+        ticks = int(recording.run.get("ticks", 0))
+        if ticks:
+            promises.promise(ticks, ticks, final=True)
+        _compare_watermarks(result, promises.published, recorded)
+    elif recorded:
+        result.mismatches.append(f"{len(recorded)} watermarks in a realtime recording (only lockstep has them)")
     return result
+
+
+@dataclass
+class Promises:
+    """The watermarks the shell publishes for a module stepped as replay steps it (shell._promise)."""
+
+    channels: list[str]
+    seqs: dict[str, int] = field(default_factory=dict)
+    promised: int = -2
+    published: list[tuple[int, int, dict[str, int], bool]] = field(default_factory=list)  # tick, through, seqs, final
+
+    def count(self, produced: dict[str, list[Any]]) -> None:
+        for channel, bodies in produced.items():
+            self.seqs[channel] = self.seqs.get(channel, -1) + len(bodies)
+
+    def promise(self, _tick: int, through: int, final: bool = False) -> None:
+        """One after the first step's promise, each step's if it moved, and the final one."""
+        if through <= self.promised and not final:
+            return
+        self.promised = max(through, self.promised)
+        seqs = {c: self.seqs.get(c, -1) for c in self.channels}
+        self.published.append((max(self.promised, 0), self.promised, seqs, final))
+
+
+def _compare_watermarks(result: ReplayResult, expected: list[tuple], recorded: list[Message]) -> None:
+    """The recorded watermarks against the shell's rule (all of them, or as many as a cut recording holds)."""
+    got = [(m.tick, m.body["through"], m.body["seqs"], m.body["final"]) for m in recorded]
+    finished = bool(got) and got[-1][3]
+    want = expected if finished else expected[: len(got)]
+    result.compared += len(want)
+    for index, (g, w) in enumerate(zip(got, want, strict=False)):
+        if g != w:
+            result.mismatches.append(
+                f"watermark[{index}]: recorded tick {g[0]} through {g[1]} seqs {g[2]} final {g[3]}, "
+                f"the rule gives tick {w[0]} through {w[1]} seqs {w[2]} final {w[3]}"
+            )
+            return
+    if len(got) != len(want):
+        result.mismatches.append(f"{len(got)} watermarks recorded, the rule gives {len(want)}")
 
 
 def _lockstep(recording: Recording, mind: Wiring, module: str) -> Lockstep:

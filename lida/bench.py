@@ -115,6 +115,8 @@ class MindRun:
     lag: dict[str, int] = field(default_factory=dict)  # largest tick_lag in each module's health
     lifted_at: int | None = None  # first tick the simulator's truth says the object is lifted
     folder: str = ""
+    procfile: str = "Procfile"
+    cpu_by_process: dict[str, float] = field(default_factory=dict)
 
     @property
     def simulated_s(self) -> float:
@@ -128,7 +130,15 @@ def _cpu(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindRun:
+def _argv(command: str) -> list[str]:
+    """A Procfile command as an argv: our Python modules run on this interpreter, other programs as written."""
+    argv = [word for word in command.split() if word != "exec"]
+    if Path(argv[0]).name.startswith("python"):
+        argv[0] = sys.executable
+    return argv
+
+
+def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0, procfile: str = "Procfile") -> MindRun:
     """Start the Procfile's processes on the grip scenario, run to `ticks`, measure."""
     base = free_port_base(len(wiring().processes))
     folder = Path(tempfile.mkdtemp(prefix="lida-bench-"))
@@ -138,7 +148,7 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindR
         LIDA_RATE=str(rate), LIDA_SEED=str(seed), LIDA_RECORDING=str(folder / "bench.mcap"),
         LIDA_STORE=str(folder / "store"), PYTHONPATH=str(ROOT), LIDA_LOG_LEVEL="WARNING",
     )
-    run = MindRun(pacing, ticks, rate, seed, folder=str(folder))
+    run = MindRun(pacing, ticks, rate, seed, folder=str(folder), procfile=procfile)
     frames: list[tuple[float, int]] = []  # (arrival, tick) of each sensor frame
     session = open_session(from_env(env), "bench", wiring().processes)
 
@@ -147,15 +157,15 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindR
 
     sub = session.declare_subscriber("lida/bench/sim/sensors", on_frame)
     procs = {}
-    for line in (ROOT / "Procfile").read_text().splitlines():
+    for line in (ROOT / procfile).read_text().splitlines():
         name, _, command = line.partition(":")
         if command.strip():
-            argv = [word for word in command.split() if word != "exec"]
-            argv[0] = sys.executable
+            argv = _argv(command)
             log = open(folder / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
             procs[name] = subprocess.Popen(argv, env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
     try:
-        run.cpu_s = _measure(procs, frames, timeout=max(120.0, ticks / 20))
+        run.cpu_by_process = _measure(procs, frames, timeout=max(120.0, ticks / 20))
+        run.cpu_s = sum(run.cpu_by_process.values())
     except RuntimeError as exc:
         raise RuntimeError(f"{exc} (logs in {folder})") from None
     finally:
@@ -173,8 +183,8 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0) -> MindR
     return run
 
 
-def _measure(procs: dict[str, subprocess.Popen], frames: list[tuple[float, int]], timeout: float) -> float:
-    """CPU of every process from the first frame to the simulator's exit."""
+def _measure(procs: dict[str, subprocess.Popen], frames: list[tuple[float, int]], timeout: float) -> dict[str, float]:
+    """CPU of each process from the first frame to the simulator's exit."""
     sim = procs["sim"]
     deadline = time.monotonic() + timeout
     while not frames and sim.poll() is None and time.monotonic() < deadline:
@@ -192,7 +202,7 @@ def _measure(procs: dict[str, subprocess.Popen], frames: list[tuple[float, int]]
     for name, p in procs.items():
         if name != "sim" and p.poll() is None:
             last[name] = _cpu(p.pid)
-    return sum(last[n] - first[n] for n in first)
+    return {n: last[n] - first[n] for n in first}
 
 
 def _from_recording(path: Path) -> tuple[dict[str, int], int | None]:
@@ -288,8 +298,49 @@ def main(args: argparse.Namespace) -> int:
         report[f"realtime_rate_{rate:g}"] = {**asdict(run), "cpu_per_simulated_s": cpu}
         print(f"whole mind, realtime, LIDA_RATE={rate:g}, {ticks} ticks: {cpu:.2f} CPU-s per simulated s; "
               f"largest tick lag " + ", ".join(f"{m} {lag}" for m, lag in run.lag.items()))
+    if not args.no_native:
+        report["native"] = native(args)
     _write(args, report)
     return 0
+
+
+NATIVE_PROCFILE = "Procfile.rust"
+NATIVE_MODULE = "sensory_memory"
+
+
+def native(args: argparse.Namespace) -> dict[str, Any]:
+    """The mind with sensory memory in Rust (Procfile.rust) beside the Python one: speed, CPU, lag."""
+    print(f"{NATIVE_MODULE} in Rust ({NATIVE_PROCFILE}) against Python, the same runs")
+    build = subprocess.run([str(ROOT / "bin" / "native"), NATIVE_MODULE, "--build-only"], cwd=ROOT,
+                           capture_output=True, text=True)
+    if build.returncode != 0:
+        print(f"  skipped: {(build.stderr or build.stdout).strip().splitlines()[-1:]}")
+        return {"skipped": build.stderr.strip()}
+    figures: dict[str, Any] = {}
+    runs = [("lockstep", args.ticks, 1.0), ("realtime", int(args.realtime_s * 1000), 1.0),
+            ("realtime", int(args.realtime_s * 5000), 5.0)]
+    for pacing, ticks, rate in runs:
+        pair = {label: run_mind(pacing, ticks, rate=rate, procfile=procfile)
+                for label, procfile in (("python", "Procfile"), ("rust", NATIVE_PROCFILE))}
+        label = f"{pacing}_rate_{rate:g}" if pacing == "realtime" else pacing
+        figures[label] = {name: _native_figures(run) for name, run in pair.items()}
+        py, rs = figures[label]["python"], figures[label]["rust"]
+        gain = py["module_cpu_per_s"] / max(rs["module_cpu_per_s"], 1e-9)
+        print(f"  {label}: {NATIVE_MODULE} CPU per simulated s {py['module_cpu_per_s']:.3f} -> "
+              f"{rs['module_cpu_per_s']:.3f} core-s ({gain:.1f}x); "
+              f"mind {py['ticks_per_s']:.0f} -> {rs['ticks_per_s']:.0f} ticks/s; "
+              f"its largest lag {py['module_lag']} -> {rs['module_lag']} ticks")
+    return figures
+
+
+def _native_figures(run: MindRun) -> dict[str, Any]:
+    return {
+        "ticks_per_s": run.simulated_s * 1000 / run.seconds,
+        "module_cpu_per_s": run.cpu_by_process.get(NATIVE_MODULE, 0.0) / run.simulated_s,
+        "mind_cpu_per_s": run.cpu_s / run.simulated_s,
+        "module_lag": run.lag.get(NATIVE_MODULE, 0),
+        "lifted_at": run.lifted_at,
+    }
 
 
 def _main_reliability(args: argparse.Namespace, report: dict[str, Any]) -> int:

@@ -292,6 +292,8 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--reliability-ticks", type=int, default=4000, help="ticks of each reliability run")
     bench.add_argument("--hog", action="store_true", help="with --reliability: again beside a CPU-bound process")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    bench.add_argument("--no-native", action="store_true",
+                       help="leave out the Rust sensory memory's runs (Procfile.rust; they need cargo)")
     bench.set_defaults(func=_bench)
     return p
 

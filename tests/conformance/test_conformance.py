@@ -64,3 +64,16 @@ def test_usage_errors_are_refused_plainly(grip_reference, tmp_path):
     unknown = run("cortex", "--recording", str(grip_reference), "--out", str(tmp_path), "--", "true")
     assert unknown.returncode == 2 and "no module 'cortex'" in unknown.stderr
     assert "Traceback" not in unknown.stderr + no_command.stderr
+
+
+def test_the_readme_recipe_records_its_own_reference(tmp_path):
+    """As README.md gives it (with --out kept out of the checkout): the reference is made, then reused."""
+    args = [LIDA, "conformance", "sensory_memory", "--out", str(tmp_path), "--ticks", "600", "--",
+            ".venv/bin/python", "-m", "services.sensory_memory.main"]
+    first = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert "recording the reference (grip, lockstep, 600 ticks)" in first.stderr
+    assert (tmp_path / "reference-grip-600-seed0.mcap").exists()
+    again = subprocess.run([*args[:3], "--pacing", "lockstep", *args[3:]], cwd=ROOT, capture_output=True,
+                           text=True, timeout=300)
+    assert again.returncode == 0 and "recording the reference" not in again.stderr

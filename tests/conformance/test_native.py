@@ -1,0 +1,68 @@
+"""Sensory memory in Rust (native/): it conforms, its own tests pass, and the mind grips with it.
+
+Built on demand by bin/native (cargo's release build; .ci/run builds it before the tests).
+Skipped, saying why, on a machine without cargo: the mind itself needs only Python.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from recorder.reader import finished, read
+from recorder.replay import replay
+from tests.support.procs import ROOT, free_port_base, mind_env
+
+from .conftest import LIDA, conformance
+
+pytestmark = pytest.mark.e2e
+NATIVE = ROOT / "bin" / "native"
+
+
+@pytest.fixture(scope="module")
+def built() -> None:
+    if shutil.which("cargo") is None:
+        pytest.skip("no cargo on this machine: the Rust module cannot be built (https://rustup.rs)")
+    done = subprocess.run([str(NATIVE), "sensory_memory", "--build-only"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=1800)
+    assert done.returncode == 0, done.stderr[-3000:]
+
+
+def test_its_own_tests_pass_on_the_shared_vectors(built):
+    done = subprocess.run(["cargo", "test", "--release", "--quiet", "--manifest-path", "native/Cargo.toml"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+
+
+def test_the_rust_sensory_memory_conforms_in_both_pacings(built, grip_reference, tmp_path):
+    done = conformance("sensory_memory", grip_reference, tmp_path, str(NATIVE), "sensory_memory")
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "lockstep: ok" in done.stdout and "realtime: ok" in done.stdout
+
+
+@pytest.mark.parametrize("pacing", ["lockstep", "realtime"])
+def test_the_mind_grips_with_it(built, pacing, tmp_path):
+    """README's recipe: `lida run --procfile Procfile.rust`; the Python core replays what Rust published."""
+    recording = tmp_path / "run.mcap"
+    env = mind_env(free_port_base(9), LIDA_PACING=pacing, LIDA_TICKS="3000", LIDA_RECORDING=str(recording),
+                   LIDA_STORE=str(tmp_path / "store"))
+    done = subprocess.run([LIDA, "run", "--procfile", "Procfile.rust"], env=env, cwd=ROOT, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert finished(recording)
+    truths = [r.message for r in read(recording) if r.topic == "lida/a1/sim/truth"]
+    assert any(t.body["object_lifted"] for t in truths), "the object was never lifted"
+    result = replay(recording, "sensory_memory")
+    assert result.ok and result.compared > 0, result.report()
+
+
+def test_without_cargo_bin_native_says_what_is_needed(tmp_path):
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    if Path("/usr/bin/cargo").exists() or Path("/bin/cargo").exists():
+        pytest.skip("cargo is installed system-wide here")
+    done = subprocess.run([str(NATIVE), "sensory_memory"], env=env, cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 2 and "cargo is needed" in done.stderr
+

@@ -178,12 +178,6 @@ def _conformance(args: argparse.Namespace) -> int:
     return conformance(args.module, command, recording, pacings, args.ticks, args.scenario, args.seed, Path(args.out))
 
 
-def _vectors(args: argparse.Namespace) -> int:
-    from .vectors import main as vectors
-
-    return vectors(args.rest)
-
-
 def _bench(args: argparse.Namespace) -> int:
     from .bench import main as bench
 
@@ -274,10 +268,7 @@ def parser() -> argparse.ArgumentParser:
     conformance.add_argument("--seed", type=int, default=0)
     conformance.add_argument("--out", default="out/conformance", help="reference and logs (default out/conformance)")
     conformance.set_defaults(func=_conformance)
-    vectors = sub.add_parser("vectors", help="write or check the shared test vectors (protocol/vectors)",
-                             add_help=False)
-    vectors.add_argument("rest", nargs=argparse.REMAINDER)
-    vectors.set_defaults(func=_vectors)
+    sub.add_parser("vectors", help="write or check the shared test vectors (protocol/vectors); see --help")
     bench = sub.add_parser("bench", help="measure latency, lockstep speed, realtime CPU and lag, realtime reliability")
     bench.add_argument("--ticks", type=int, default=5000, help="lockstep ticks of the grip scenario (default 5000)")
     bench.add_argument("--messages", type=int, default=2000, help="messages for the latency test (default 2000)")
@@ -300,6 +291,11 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `lida` console script."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["vectors"]:  # its own options, which argparse would take for lida's
+        from .vectors import main as vectors
+
+        return vectors(argv[1:])
     args = parser().parse_args(argv)
     try:
         return args.func(args)

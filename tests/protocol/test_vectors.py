@@ -57,9 +57,18 @@ def test_a_fresh_core_replays_the_vector_exactly(path: Path):
     assert not steps, f"steps at ticks the module does not step: {sorted(steps)}"
 
 
-def test_check_passes_on_the_committed_files_and_names_the_first_difference(tmp_path: Path):
-    files = vectors.generate([vectors.Spec("sensory_memory", "grip", 300, 20)])
-    files = {k: v for k, v in files.items() if k.startswith("sensory_memory/grip")}
+@pytest.fixture(scope="module")
+def generated() -> dict[str, str]:
+    """Every vector file as the cores give it now (one whole in-process run per scenario)."""
+    return vectors.generate()
+
+
+def test_the_committed_vectors_are_what_the_cores_give_now(generated):
+    assert vectors.check(vectors.DEFAULT_OUT, generated) is None, "regenerate: python -m lida.vectors"
+
+
+def test_check_names_the_first_difference(tmp_path: Path, generated):
+    files = {k: v for k, v in generated.items() if k.startswith("sensory_memory/")}
     vectors.write(tmp_path, files)
     assert vectors.check(tmp_path, files) is None
     path = tmp_path / "sensory_memory" / "grip.json"
@@ -73,7 +82,8 @@ def test_check_passes_on_the_committed_files_and_names_the_first_difference(tmp_
     assert "missing" in vectors.check(tmp_path, files)
 
 
-def test_main_check_exits_1_on_drift(tmp_path: Path, capsys):
+def test_main_check_exits_1_on_drift(tmp_path: Path, generated, monkeypatch, capsys):
+    monkeypatch.setattr(vectors, "generate", lambda: generated)
     out = tmp_path / "v"
     shutil.copytree(vectors.DEFAULT_OUT, out)
     assert vectors.main(["--out", str(out), "--check"]) == 0
@@ -81,3 +91,12 @@ def test_main_check_exits_1_on_drift(tmp_path: Path, capsys):
     path.write_text(path.read_text().replace('"tick":51,', '"tick":52,', 1))
     assert vectors.main(["--out", str(out), "--check"]) == 1
     assert "push.json: step 1 (tick 51) differs in tick" in capsys.readouterr().err
+    assert vectors.main(["--out", str(tmp_path / "w")]) == 0
+    assert vectors.check(tmp_path / "w", generated) is None
+
+
+def test_the_generated_files_are_small_and_exact(generated):
+    for name, text in generated.items():
+        assert len(text.encode()) < vectors.MAX_BYTES, name
+        data = json.loads(text)
+        assert vectors._dumps(data) == text, f"{name}: floats and ints round-trip through JSON exactly"

@@ -9,7 +9,7 @@ lockstep makes them a function of the inputs alone.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,7 @@ class PlanError(ValueError):
 class Event:
     """One recorded input of the candidate: released when the candidate's promise reaches `gate`."""
 
-    gate: int  # a data message's tick; a watermark's `through`
+    gate: int  # a data message's tick; a watermark's producer's previous promise, plus one
     key: str
     payload: bytes
     message: Message
@@ -51,6 +51,7 @@ class Plan:
     outputs: dict[str, list[Message]]  # its data channels, recorded
     watermarks: list[Message]
     manifests: list[Message]
+    promised: dict[str, int] = field(default_factory=dict)  # each producer's last watermark through, while reading
 
     @property
     def prefix(self) -> str:
@@ -130,7 +131,11 @@ def _take(plan: Plan, rec: Recorded, data: set[str], watermarks: set[str], own: 
     if rec.topic in data:
         plan.inputs.append(Event(message.tick, rec.topic, _payload(message), message))
     elif rec.topic in watermarks:
-        plan.inputs.append(Event(message.body["through"], rec.topic, _payload(message), message))
+        # A producer promises through T once it has stepped the tick after its previous promise:
+        # that step is when the watermark is due, however far ahead T lies.
+        previous = plan.promised.get(rec.topic, -2)
+        plan.promised[rec.topic] = max(previous, message.body["through"])
+        plan.inputs.append(Event(previous + 1, rec.topic, _payload(message), message))
     elif rec.topic in own:
         plan.outputs[own[rec.topic]].append(message)
     elif rec.topic == plan.key(plan.module, "watermark"):

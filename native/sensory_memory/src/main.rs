@@ -1,0 +1,3 @@
+fn main() {
+    std::process::exit(lida_sensory_memory::run_process());
+}

@@ -1,0 +1,718 @@
+//! The runtime shell of `services/runtime/shell.py`, for this one module: the Zenoh session,
+//! the start-up barrier, lockstep and realtime pacing, manifests, watermarks, health, signals.
+//!
+//! Zenoh callbacks only queue (key, payload) in the inbox; decoding, validation and the core
+//! run on the main thread. Invalid input is counted, logged once per key and kind, dropped.
+
+use crate::core::{Frame, Outputs, SensoryMemory};
+use crate::envelope::{self, decode, map, Message};
+use crate::lockstep::{Inputs, Lockstep, Port};
+use crate::schemas::Registry;
+use crate::settings::{Pacing, Settings};
+use crate::wiring::{Module, Wiring};
+use rmpv::Value as Mp;
+use serde_json::Value;
+use std::collections::{HashMap, HashSet, VecDeque};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+use zenoh::Wait;
+
+pub const NAME: &str = "sensory_memory";
+const HEALTH_PERIOD_S: f64 = 1.0;
+const STALL_WARN_S: f64 = 5.0;
+const INBOX_CAPACITY: usize = 100_000;
+
+// ----- logging ---------------------------------------------------------------------------
+
+#[derive(Clone, Copy, PartialEq, PartialOrd)]
+pub enum Level {
+    Debug,
+    Info,
+    Warning,
+    Error,
+}
+
+#[derive(Clone, Copy)]
+pub struct Log {
+    pub level: Level,
+}
+
+impl Log {
+    pub fn new(name: &str) -> Log {
+        let level = match name {
+            "DEBUG" => Level::Debug,
+            "WARNING" => Level::Warning,
+            "ERROR" => Level::Error,
+            _ => Level::Info,
+        };
+        Log { level }
+    }
+
+    fn say(&self, level: Level, label: &str, text: &str) {
+        if level >= self.level {
+            eprintln!("{label} {NAME}: {text}");
+        }
+    }
+
+    pub fn info(&self, text: &str) {
+        self.say(Level::Info, "INFO", text)
+    }
+
+    pub fn warning(&self, text: &str) {
+        self.say(Level::Warning, "WARNING", text)
+    }
+}
+
+// ----- the inbox -------------------------------------------------------------------------
+
+#[derive(Default)]
+struct InboxState {
+    items: VecDeque<(String, Vec<u8>)>,
+    dropped: u64,
+}
+
+/// FIFO of (key, payload) with a capacity, a drop count and a wake-up.
+#[derive(Default)]
+pub struct Inbox {
+    state: Mutex<InboxState>,
+    cond: Condvar,
+}
+
+impl Inbox {
+    pub fn put(&self, key: String, payload: Vec<u8>) {
+        let mut s = self.state.lock().unwrap();
+        if s.items.len() >= INBOX_CAPACITY {
+            s.dropped += 1;
+            return;
+        }
+        s.items.push_back((key, payload));
+        self.cond.notify_one();
+    }
+
+    pub fn wake(&self) {
+        let _s = self.state.lock().unwrap();
+        self.cond.notify_all();
+    }
+
+    /// Everything queued; waits up to `timeout` seconds if nothing is.
+    pub fn drain(&self, timeout: f64) -> Vec<(String, Vec<u8>)> {
+        let mut s = self.state.lock().unwrap();
+        if s.items.is_empty() && timeout > 0.0 {
+            s = self.cond.wait_timeout(s, Duration::from_secs_f64(timeout)).unwrap().0;
+        }
+        s.items.drain(..).collect()
+    }
+
+    pub fn dropped(&self) -> u64 {
+        self.state.lock().unwrap().dropped
+    }
+}
+
+// ----- time ------------------------------------------------------------------------------
+
+fn epoch() -> Instant {
+    static EPOCH: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    *EPOCH.get_or_init(Instant::now)
+}
+
+/// Monotonic seconds (Python's time.monotonic, from an arbitrary start).
+pub fn monotonic() -> f64 {
+    epoch().elapsed().as_secs_f64()
+}
+
+/// The last realtime clock message heard: its tick, pace, and when it arrived.
+#[derive(Clone, Copy, Debug)]
+pub struct Clock {
+    pub tick: i64,
+    pub rate: f64,
+    pub every: i64,
+    pub at: f64,
+}
+
+impl Default for Clock {
+    fn default() -> Self {
+        Clock { tick: -1, rate: 1.0, every: 1, at: 0.0 }
+    }
+}
+
+impl Clock {
+    /// The tick the clock's pace has reached by `wall`, never past its next message.
+    pub fn now(&self, wall: f64) -> i64 {
+        if self.tick < 0 {
+            return -1;
+        }
+        let ahead = ((wall - self.at) * 1000.0 * self.rate) as i64; // int(): toward zero
+        self.tick.saturating_add(0.max(ahead.min(self.every)))
+    }
+
+    /// When the clock's pace reaches `tick`.
+    pub fn wall_of(&self, tick: i64) -> f64 {
+        self.at + (tick - self.tick) as f64 / (1000.0 * self.rate)
+    }
+}
+
+#[derive(Default)]
+struct Counters {
+    msgs_in: u64,
+    msgs_out: u64,
+    invalid: u64,
+    steps: u64,
+    skipped: i64,
+    wait_s: f64,
+}
+
+fn integer(v: &Value) -> i64 {
+    v.as_i64()
+        .or_else(|| v.as_u64().map(|_| i64::MAX))
+        .or_else(|| v.as_f64().map(|f| f as i64))
+        .unwrap_or(0)
+}
+
+enum Route {
+    Data { module: String, channel: String, schema: String },
+    Watermark { module: String },
+    Clock,
+}
+
+/// Start-up failures that are the user's to fix (exit 2), and other session failures.
+pub enum SessionFailure {
+    Startup(String),
+    Other(String),
+}
+
+pub struct Shell {
+    settings: Settings,
+    log: Log,
+    core: SensoryMemory,
+    schemas: Registry,
+    mind: Wiring,
+    wiring: Module,
+    required: Vec<String>,
+    inbox: Arc<Inbox>,
+    alive: Arc<Mutex<HashSet<String>>>,
+    stopping: Arc<AtomicBool>,
+    counters: Counters,
+    lockstep: Lockstep,
+    logged: HashSet<(String, String)>,
+    seq: HashMap<String, i64>,
+    routes: HashMap<String, Route>,
+    clock: Clock,
+    newest: i64,
+    promised: i64,
+    last_tick: i64,
+    next_health: f64,
+    session: Option<zenoh::Session>,
+    subscribers: Vec<Subscriber<()>>,
+    publishers: HashMap<String, Publisher<'static>>,
+    alive_sub: Option<Subscriber<()>>,
+    token: Option<LivelinessToken>,
+    done_token: Option<LivelinessToken>,
+}
+
+impl Shell {
+    pub fn new(
+        settings: Settings,
+        log: Log,
+        core: SensoryMemory,
+        schemas: Registry,
+        mind: Wiring,
+        stopping: Arc<AtomicBool>,
+        inbox: Arc<Inbox>,
+    ) -> Shell {
+        let wiring = mind.module(NAME).expect("checked at start-up").clone();
+        let ports: Vec<Port> = wiring
+            .inputs
+            .iter()
+            .map(|i| Port { module: i.module.clone(), channel: i.channel.clone(), port: i.port.clone() })
+            .collect();
+        let mut routes = HashMap::new();
+        for i in &wiring.inputs {
+            routes.insert(
+                settings.key(&i.module, &i.channel),
+                Route::Data { module: i.module.clone(), channel: i.channel.clone(), schema: i.schema.clone() },
+            );
+        }
+        let clock_key = settings.key(mind.clock(), "clock");
+        match settings.pacing {
+            Pacing::Lockstep => {
+                for m in wiring.producers() {
+                    routes.entry(settings.key(&m, "watermark")).or_insert(Route::Watermark { module: m.clone() });
+                }
+            }
+            Pacing::Realtime => {
+                routes.entry(clock_key).or_insert(Route::Clock);
+            }
+        }
+        Shell {
+            required: mind.processes(),
+            lockstep: Lockstep::new(ports),
+            settings,
+            log,
+            core,
+            schemas,
+            mind,
+            wiring,
+            inbox,
+            alive: Default::default(),
+            stopping,
+            counters: Counters::default(),
+            logged: HashSet::new(),
+            seq: HashMap::new(),
+            routes,
+            clock: Clock::default(),
+            newest: -1,
+            promised: -2,
+            last_tick: -1,
+            next_health: 0.0,
+            session: None,
+            subscribers: Vec::new(),
+            publishers: HashMap::new(),
+            alive_sub: None,
+            token: None,
+            done_token: None,
+        }
+    }
+
+    fn stopping(&self) -> bool {
+        self.stopping.load(Ordering::SeqCst)
+    }
+
+    // ----- lifecycle ---------------------------------------------------------------------
+
+    /// Open the session, run until the end tick or a signal, close. Returns an exit code.
+    pub fn run(&mut self) -> Result<i32, SessionFailure> {
+        self.session = Some(open_session(&self.settings, &self.mind.processes())?);
+        let result = self.declare();
+        if let Err(e) = result {
+            self.log.warning(&format!("{NAME}: cannot declare on the session: {e}"));
+            self.close();
+            return Ok(1);
+        }
+        self.wait_for_mind();
+        if !self.stopping() {
+            match self.settings.pacing {
+                Pacing::Lockstep => self.run_lockstep(),
+                Pacing::Realtime => self.run_realtime(),
+            }
+        }
+        while !self.stopping() {
+            self.pump(0.1);
+        }
+        self.publish_health();
+        self.close();
+        Ok(0)
+    }
+
+    fn declare(&mut self) -> zenoh::Result<()> {
+        let session = self.session.as_ref().unwrap().clone();
+        let mut keys: Vec<&String> = self.routes.keys().collect();
+        keys.sort();
+        for key in keys {
+            let inbox = self.inbox.clone();
+            let sub = session
+                .declare_subscriber(key.clone())
+                .callback(move |sample| {
+                    inbox.put(sample.key_expr().as_str().to_string(), sample.payload().to_bytes().into_owned())
+                })
+                .wait()?;
+            self.subscribers.push(sub);
+        }
+        let mut channels: Vec<String> = self.wiring.publishes.iter().map(|(c, _)| c.clone()).collect();
+        channels.extend(["watermark", "manifest", "health"].map(String::from));
+        for c in channels {
+            let congestion = if c == "health" { CongestionControl::Drop } else { CongestionControl::Block };
+            let publisher = session.declare_publisher(self.settings.key(NAME, &c)).congestion_control(congestion).wait()?;
+            self.publishers.insert(c, publisher);
+        }
+        let (alive, inbox) = (self.alive.clone(), self.inbox.clone());
+        let alive_sub = session
+            .liveliness()
+            .declare_subscriber(format!("{}/alive/*", self.settings.prefix()))
+            .history(true)
+            .callback(move |sample| {
+                let key = sample.key_expr().as_str();
+                let module = key.rsplit('/').next().unwrap_or(key).to_string();
+                let mut set = alive.lock().unwrap();
+                if sample.kind() == SampleKind::Put {
+                    set.insert(module);
+                } else {
+                    set.remove(&module);
+                }
+                drop(set);
+                inbox.wake();
+            })
+            .wait()?;
+        self.alive_sub = Some(alive_sub);
+        let token = session.liveliness().declare_token(format!("{}/alive/{NAME}", self.settings.prefix())).wait()?;
+        self.token = Some(token);
+        self.next_health = monotonic() + HEALTH_PERIOD_S;
+        Ok(())
+    }
+
+    fn close(&mut self) {
+        if let Some(t) = self.done_token.take() {
+            let _ = t.undeclare().wait();
+        }
+        if let Some(t) = self.token.take() {
+            let _ = t.undeclare().wait();
+        }
+        if let Some(s) = self.alive_sub.take() {
+            let _ = s.undeclare().wait();
+        }
+        for s in self.subscribers.drain(..) {
+            let _ = s.undeclare().wait();
+        }
+        for (_, p) in self.publishers.drain() {
+            let _ = p.undeclare().wait();
+        }
+        if let Some(s) = self.session.take() {
+            let _ = s.close().wait();
+        }
+    }
+
+    // ----- receiving ---------------------------------------------------------------------
+
+    fn invalid(&mut self, key: &str, kind: &str, reason: &str) {
+        self.counters.invalid += 1;
+        if self.logged.insert((key.to_string(), kind.to_string())) {
+            self.log.warning(&format!("{NAME}: dropped invalid message on {key} ({kind}): {reason}"));
+        }
+    }
+
+    /// Take everything the callbacks queued, decode, validate, route; how many there were.
+    fn pump(&mut self, timeout: f64) -> usize {
+        let start = monotonic();
+        let items = self.inbox.drain(timeout.max(0.0));
+        self.counters.wait_s += monotonic() - start;
+        let n = items.len();
+        for (key, payload) in items {
+            self.counters.msgs_in += 1;
+            self.accept(&key, &payload);
+        }
+        if monotonic() >= self.next_health {
+            self.publish_health();
+        }
+        n
+    }
+
+    fn valid(&mut self, key: &str, payload: &[u8], schema: &str) -> Option<Message> {
+        let mut message = match decode(payload, key) {
+            Ok(m) => m,
+            Err(reason) => {
+                self.invalid(key, "decode", &reason);
+                return None;
+            }
+        };
+        let expected = match self.schemas.get(schema) {
+            Ok(s) => s,
+            Err(reason) => {
+                self.invalid(key, "schema", &reason);
+                return None;
+            }
+        };
+        if let Some(bad) = expected.check(&mut message) {
+            self.invalid(key, bad.kind, &bad.reason);
+            return None;
+        }
+        Some(message)
+    }
+
+    fn accept(&mut self, key: &str, payload: &[u8]) {
+        let route = match self.routes.get(key) {
+            None => return self.invalid(key, "key", "not a key this module consumes"),
+            Some(Route::Data { module, channel, schema }) => (1, module.clone(), channel.clone(), schema.clone()),
+            Some(Route::Watermark { module }) => (2, module.clone(), String::new(), "watermark".into()),
+            Some(Route::Clock) => (3, String::new(), String::new(), "clock".into()),
+        };
+        let (what, module, channel, schema) = route;
+        let Some(message) = self.valid(key, payload, &schema) else { return };
+        match what {
+            1 => {
+                self.newest = self.newest.max(message.tick);
+                self.lockstep.receive(&module, &channel, message);
+            }
+            2 => {
+                let body = &message.body;
+                let through = body.get("through").map(integer).unwrap_or(-1);
+                let seqs = match body.get("seqs") {
+                    Some(Value::Object(m)) => m.iter().map(|(k, v)| (k.clone(), integer(v))).collect(),
+                    _ => Vec::new(),
+                };
+                let final_ = body.get("final").and_then(|v| v.as_bool()).unwrap_or(false);
+                self.lockstep.promise(&module, through, seqs, final_);
+            }
+            _ => {
+                if message.tick > self.clock.tick {
+                    let body = &message.body;
+                    let rate = body.get("rate").and_then(|v| v.as_f64()).unwrap_or(1.0);
+                    let every = body.get("every").map(integer).unwrap_or(1);
+                    self.clock = Clock { tick: message.tick, rate, every, at: monotonic() };
+                    self.newest = self.newest.max(message.tick);
+                }
+            }
+        }
+    }
+
+    fn missing_processes(&self) -> Vec<String> {
+        let alive = self.alive.lock().unwrap();
+        self.required.iter().filter(|m| !alive.contains(*m)).cloned().collect()
+    }
+
+    /// Start only when every process of the mind (and the recorder) is there.
+    fn wait_for_mind(&mut self) {
+        let mut warn_at = monotonic() + STALL_WARN_S;
+        loop {
+            let missing = self.missing_processes();
+            if missing.is_empty() {
+                break;
+            }
+            if self.stopping() {
+                return;
+            }
+            self.pump(0.1);
+            if monotonic() > warn_at {
+                let missing = self.missing_processes();
+                self.log.info(&format!("{NAME}: waiting for {}", missing.join(", ")));
+                warn_at = monotonic() + STALL_WARN_S;
+            }
+        }
+        if !self.stopping() {
+            self.log.info(&format!("{NAME}: all of the mind is up ({} pacing)", self.settings.pacing.name()));
+        }
+    }
+
+    // ----- stepping ----------------------------------------------------------------------
+
+    fn step(&mut self, tick: i64, inputs: Inputs) {
+        let frames: Vec<Frame> = inputs
+            .iter()
+            .filter(|(port, _)| port == "frame")
+            .flat_map(|(_, ms)| ms.iter().map(|m| Frame { tick: m.tick, body: &m.body }))
+            .collect();
+        let outputs: Outputs = if frames.is_empty() { Outputs::default() } else { self.core.step(tick, &frames) };
+        drop(frames);
+        self.counters.steps += 1;
+        self.last_tick = tick;
+        for features in outputs.features {
+            let body = map([("features", map(features.into_iter().map(|(k, v)| (k, Mp::F64(v)))))]);
+            self.publish("features", tick, body);
+        }
+        for dorsal in outputs.dorsal {
+            let values = map(dorsal.values.into_iter().map(|(k, v)| (k, Mp::F64(v))));
+            let body = map([("values", values), ("frame_tick", Mp::from(dorsal.frame_tick))]);
+            self.publish("dorsal", tick, body);
+        }
+        if !inputs.is_empty() {
+            let consumed: Vec<Mp> = inputs
+                .iter()
+                .flat_map(|(port, ms)| {
+                    ms.iter().map(move |m| {
+                        map([
+                            ("port", Mp::from(port.as_str())),
+                            ("key", Mp::from(m.key.as_str())),
+                            ("seq", Mp::from(m.seq)),
+                            ("tick", Mp::from(m.tick)),
+                        ])
+                    })
+                })
+                .collect();
+            self.publish("manifest", tick, map([("consumed", Mp::Array(consumed))]));
+        }
+    }
+
+    fn publish(&mut self, channel: &str, tick: i64, body: Mp) {
+        let seq = self.seq.get(channel).copied().unwrap_or(-1) + 1;
+        self.seq.insert(channel.to_string(), seq);
+        let schema_name = self.mind.schema_of(NAME, channel).unwrap_or_else(|| channel.to_string());
+        let (name, version) = match self.schemas.get(&schema_name) {
+            Ok(s) => (s.name.clone(), s.version),
+            Err(_) => (schema_name, 1),
+        };
+        let payload = envelope::encode(&name, version, NAME, seq, tick, body);
+        if let Some(p) = self.publishers.get(channel) {
+            if let Err(e) = p.put(payload).wait() {
+                if channel != "health" {
+                    self.log.warning(&format!("{NAME}: cannot publish on {channel}: {e}"));
+                }
+            }
+        }
+        self.counters.msgs_out += 1;
+    }
+
+    /// Publish a watermark if the promise moved (or on the final one).
+    fn promise(&mut self, through: i64, final_: bool) {
+        if through <= self.promised && !final_ {
+            return;
+        }
+        self.promised = through.max(self.promised);
+        let seqs: Vec<(String, Mp)> = self
+            .wiring
+            .publishes
+            .iter()
+            .map(|(c, _)| (c.clone(), Mp::from(self.seq.get(c).copied().unwrap_or(-1))))
+            .collect();
+        let body = map([
+            ("through", Mp::from(self.promised)),
+            ("seqs", map(seqs)),
+            ("final", Mp::Boolean(final_)),
+        ]);
+        self.publish("watermark", self.promised.max(0), body);
+    }
+
+    fn run_lockstep(&mut self) {
+        let mut tick = self.core.first_tick();
+        self.promise(tick - 1, false);
+        while !self.stopping() {
+            if self.settings.past_end(tick) {
+                self.promise(self.settings.ticks, true);
+                let done = format!("{}/done/{NAME}", self.settings.prefix());
+                match self.session.as_ref().unwrap().liveliness().declare_token(done).wait() {
+                    Ok(t) => self.done_token = Some(t),
+                    Err(e) => self.log.warning(&format!("{NAME}: cannot declare the done token: {e}")),
+                }
+                return;
+            }
+            if !self.lockstep.ready(tick) && !self.wait_ready(tick) {
+                return;
+            }
+            let inputs = self.lockstep.take(Some(tick));
+            self.step(tick, inputs);
+            self.promise(self.core.next_output_tick(tick) - 1, false);
+            tick = self.core.next_step_tick(tick);
+        }
+    }
+
+    /// Pump until `tick` is ready; false if stopping first.
+    fn wait_ready(&mut self, tick: i64) -> bool {
+        let mut warn_at = monotonic() + STALL_WARN_S;
+        while !self.lockstep.ready(tick) {
+            if self.stopping() {
+                return false;
+            }
+            self.pump(0.1);
+            if monotonic() > warn_at {
+                let waiting = self.lockstep.waiting(tick);
+                let waiting = if waiting.is_empty() { "nothing".to_string() } else { waiting.join(", ") };
+                self.log.warning(&format!("{NAME}: tick {tick} still waiting for {waiting}"));
+                warn_at = monotonic() + STALL_WARN_S;
+            }
+        }
+        !self.stopping()
+    }
+
+    fn latest_due(&self, tick: i64) -> i64 {
+        let (period, phase) = (self.core.params.period, self.core.params.phase);
+        tick - (tick - phase).rem_euclid(period)
+    }
+
+    fn run_realtime(&mut self) {
+        let mut tick = self.core.first_tick();
+        while !self.stopping() && !self.settings.past_end(tick) {
+            let now = self.clock.now(monotonic());
+            if tick > now {
+                let heard = self.clock.tick >= 0 && tick <= self.clock.tick.saturating_add(self.clock.every);
+                let wait = if heard { self.clock.wall_of(tick) - monotonic() } else { 0.05 };
+                self.pump(wait.max(0.0).min(0.05));
+                continue;
+            }
+            let reached = if self.settings.ticks > 0 { now.min(self.settings.ticks) } else { now };
+            let due = tick.max(self.latest_due(reached));
+            self.counters.skipped += (due - tick).div_euclid(self.core.params.period);
+            self.pump(0.0);
+            let inputs = self.lockstep.take(None);
+            self.step(due, inputs);
+            tick = self.core.next_step_tick(due);
+        }
+    }
+
+    // ----- health ------------------------------------------------------------------------
+
+    fn publish_health(&mut self) {
+        self.next_health = monotonic() + HEALTH_PERIOD_S;
+        let mut newest = self.newest.max(self.clock.now(monotonic()));
+        if self.settings.ticks > 0 {
+            newest = newest.min(self.settings.ticks + 1);
+        }
+        let lag = if newest < 1 || self.last_tick < 0 { 0 } else { 0.max(self.latest_due(newest - 1) - self.last_tick) };
+        let c = &self.counters;
+        let wait_ms = (c.wait_s * 1000.0 * 1000.0).round() / 1000.0;
+        let body = map([
+            ("pacing", Mp::from(self.settings.pacing.name())),
+            ("tick", Mp::from(self.last_tick)),
+            ("steps", Mp::from(c.steps)),
+            ("msgs_in", Mp::from(c.msgs_in)),
+            ("msgs_out", Mp::from(c.msgs_out)),
+            ("invalid", Mp::from(c.invalid)),
+            ("dropped", Mp::from(self.inbox.dropped())),
+            ("tick_lag", Mp::from(lag)),
+            ("skipped", Mp::from(c.skipped)),
+            ("wait_ms", Mp::F64(wait_ms)),
+        ]);
+        self.counters.wait_s = 0.0;
+        let tick = self.last_tick.max(0);
+        if self.publishers.contains_key("health") {
+            self.publish("health", tick, body);
+        }
+    }
+}
+
+// ----- the session -----------------------------------------------------------------------
+
+/// The session config of this process: ZENOH_CONFIG's file, else the default loopback mesh.
+fn config(settings: &Settings, names: &[String]) -> Result<zenoh::Config, String> {
+    if !settings.zenoh_config.is_empty() {
+        return zenoh::Config::from_file(&settings.zenoh_config)
+            .map_err(|e| format!("{}: not a Zenoh config: {e}", settings.zenoh_config));
+    }
+    let port_of = |i: usize| settings.zenoh_port as usize + i;
+    let mut conf = zenoh::Config::default();
+    let mut listen = Vec::new();
+    let mut connect = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let endpoint = format!("tcp/127.0.0.1:{}", port_of(i));
+        if name == NAME {
+            listen.push(endpoint);
+        } else {
+            connect.push(endpoint);
+        }
+    }
+    let set = |conf: &mut zenoh::Config, key: &str, value: &str| {
+        conf.insert_json5(key, value).map_err(|e| format!("zenoh config {key}: {e}"))
+    };
+    set(&mut conf, "mode", "\"peer\"")?;
+    set(&mut conf, "scouting/multicast/enabled", "false")?;
+    set(&mut conf, "listen/endpoints", &serde_json::to_string(&listen).unwrap())?;
+    set(&mut conf, "connect/endpoints", &serde_json::to_string(&connect).unwrap())?;
+    set(&mut conf, "connect/retry", r#"{"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 2}"#)?;
+    Ok(conf)
+}
+
+fn open_session(settings: &Settings, names: &[String]) -> Result<zenoh::Session, SessionFailure> {
+    let conf = config(settings, names).map_err(SessionFailure::Startup)?;
+    zenoh::open(conf).wait().map_err(|e| {
+        let text = e.to_string();
+        if text.contains("Address already in use") || text.contains("address in use") {
+            let index = names.iter().position(|n| n == NAME);
+            let where_ = if !settings.zenoh_config.is_empty() {
+                settings.zenoh_config.clone()
+            } else {
+                match index {
+                    Some(i) => format!("port {} of the loopback mesh", settings.zenoh_port as usize + i),
+                    None => "the loopback mesh".into(),
+                }
+            };
+            SessionFailure::Startup(format!(
+                "{NAME}: cannot listen on {where_}: the address is in use (another mind on this machine?); \
+                 give this mind its own ports with LIDA_ZENOH_PORT (the mesh takes {} from it) or its own ZENOH_CONFIG",
+                names.len()
+            ))
+        } else {
+            SessionFailure::Other(format!("{NAME}: cannot open the Zenoh session: {text}"))
+        }
+    })
+}

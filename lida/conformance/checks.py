@@ -227,5 +227,9 @@ def _reproduced(plan: Plan, run: Run, heard: Heard, figures: dict[str, Any]) -> 
     figures["outputs reproduced by the Python core"] = f"{result.compared - len(result.mismatches)}/{result.compared}"
     if result.ok:
         return []
-    note = "" if not figures["skipped"] else f" ({figures['skipped']} steps skipped: the core stepped them anyway)"
-    return [f"the Python core, fed what its manifests list, gives other outputs{note}: {result.mismatches[0]}"]
+    if figures["skipped"]:
+        # Behind the clock, a module steps only its latest due tick: a core stepped at every tick
+        # (as replay steps it) need not give the same outputs, so only a punctual run is held to it.
+        figures["outputs reproduced by the Python core"] += f" (not required: {figures['skipped']} steps skipped)"
+        return []
+    return [f"the Python core, fed what its manifests list, gives other outputs: {result.mismatches[0]}"]

@@ -72,8 +72,8 @@ class Clock:
         """The tick the clock's pace has reached by `wall`, never past its next message."""
         if self.tick < 0:
             return -1
-        ahead = int((wall - self.at) * 1000.0 * self.rate)
-        return self.tick + max(0, min(ahead, self.every))
+        ahead = min((wall - self.at) * 1000.0 * self.rate, self.every)  # min first: a huge rate is no overflow
+        return self.tick + max(0, int(ahead))
 
     def wall_of(self, tick: int) -> float:
         """When (monotonic s) the clock's pace reaches `tick`."""
@@ -119,6 +119,7 @@ class Shell:
         self._alive: set[str] = set()
         self._promised = -2
         self._last_tick = -1
+        self._started = False  # the start-up barrier has passed
 
     # ----- lifecycle -------------------------------------------------------------
     def run(self) -> int:
@@ -140,7 +141,8 @@ class Shell:
                     self._pump(0.1)
             return 0
         finally:
-            self._publish_health()
+            if self._started:
+                self._publish_health()
             self.core.stop()
             self._close()
 
@@ -211,7 +213,7 @@ class Shell:
         for key, payload in items:
             self.counters.msgs_in += 1
             self._accept(key, payload)
-        if time.monotonic() >= self._next_health:
+        if self._started and time.monotonic() >= self._next_health:
             self._publish_health()
         return len(items)
 
@@ -247,7 +249,7 @@ class Shell:
             message = self._valid(key, payload, "clock")
             if message is not None and message.tick > self._clock.tick:
                 body = message.body
-                self._clock = Clock(message.tick, body["rate"], body.get("every", 1), time.monotonic())
+                self._clock = Clock(message.tick, body["rate"], int(body.get("every", 1)), time.monotonic())
                 self._newest = max(self._newest, message.tick)
         else:
             self._invalid(key, "key", "not a key this module consumes")
@@ -275,6 +277,9 @@ class Shell:
 
         if self._wait(lambda: not missing(), say):
             self.log.info("%s: all of the mind is up (%s pacing)", self.name, self.settings.pacing)
+            # Nothing goes out before the barrier, health included: the recorder may not be up yet.
+            self._started = True
+            self._next_health = time.monotonic() + HEALTH_PERIOD_S
 
     # ----- stepping --------------------------------------------------------------
     def _step(self, tick: int, inputs: Inputs) -> None:

@@ -59,3 +59,22 @@ def test_realtime_toy_mind_runs(tmp_path):
     echoes = [m for m in messages if m.key.endswith("/echo/echo")]
     assert clock and clock[-1].tick == 400
     assert len(echoes) >= 60  # 81 outputs; a few may arrive after the end
+
+
+def test_nothing_is_published_before_the_start_up_barrier(tmp_path):
+    """A module waiting for a process that is not there yet sends nothing, not even health."""
+    import time
+
+    mind = tmp_path / "mind.toml"
+    mind.write_text(TOY_MIND + "\n[recorder]\n")
+    env = mind_env(free_port_base(4), LIDA_MIND=str(mind), LIDA_PACING="lockstep", LIDA_TICKS="50")
+    listener = Listener(from_env(env), ["tick", "echo", "recorder"])  # tick never starts: the barrier stays shut
+    proc = start_module("echo", "tests.support.toy:EchoCore", env, tmp_path / "echo.log")
+    try:
+        time.sleep(3.0)  # three health periods
+        assert proc.poll() is None, (tmp_path / "echo.log").read_text()
+        assert [m.key for m in listener.messages] == []
+    finally:
+        codes = stop_all([proc])
+        listener.close()
+    assert codes == [0]

@@ -28,7 +28,7 @@ from .wire import Wire
 LEAD = 100  # ticks of recorded input released ahead of the candidate's promise
 CLOCK_EVERY = 50
 START_TIMEOUT_S = 60.0
-BARRIER_GRACE_S = 0.5  # how long after its token the harness watches for a candidate that does not wait
+BARRIER_GRACE_S = 1.5  # after its token, watch this long for a candidate that does not wait (health: 1 s)
 STALL_S = 15.0
 HEALTH_WAIT_S = 3.5
 EXIT_TIMEOUT_S = 10.0

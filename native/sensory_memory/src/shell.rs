@@ -146,8 +146,9 @@ impl Clock {
         if self.tick < 0 {
             return -1;
         }
-        let ahead = ((wall - self.at) * 1000.0 * self.rate) as i64; // int(): toward zero
-        self.tick.saturating_add(0.max(ahead.min(self.every)))
+        // min first, then int() toward zero: a huge rate is no overflow
+        let ahead = ((wall - self.at) * 1000.0 * self.rate).min(self.every as f64);
+        self.tick.saturating_add(0.max(ahead as i64))
     }
 
     /// When the clock's pace reaches `tick`.
@@ -206,6 +207,8 @@ pub struct Shell {
     promised: i64,
     last_tick: i64,
     next_health: f64,
+    /// The start-up barrier has passed: nothing, health included, is published before.
+    started: bool,
     session: Option<zenoh::Session>,
     subscribers: Vec<Subscriber<()>>,
     publishers: HashMap<String, Publisher<'static>>,
@@ -269,6 +272,7 @@ impl Shell {
             promised: -2,
             last_tick: -1,
             next_health: 0.0,
+            started: false,
             session: None,
             subscribers: Vec::new(),
             publishers: HashMap::new(),
@@ -303,7 +307,9 @@ impl Shell {
         while !self.stopping() {
             self.pump(0.1);
         }
-        self.publish_health();
+        if self.started {
+            self.publish_health();
+        }
         self.close();
         Ok(0)
     }
@@ -394,7 +400,7 @@ impl Shell {
             self.counters.msgs_in += 1;
             self.accept(&key, &payload);
         }
-        if monotonic() >= self.next_health {
+        if self.started && monotonic() >= self.next_health {
             self.publish_health();
         }
         n
@@ -483,6 +489,8 @@ impl Shell {
         }
         if !self.stopping() {
             self.log.info(&format!("{NAME}: all of the mind is up ({} pacing)", self.settings.pacing.name()));
+            self.started = true;
+            self.next_health = monotonic() + HEALTH_PERIOD_S;
         }
     }
 

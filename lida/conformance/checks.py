@@ -106,7 +106,7 @@ def _survival(plan: Plan, run: Run, alive: Liveliness) -> list[str]:
     if run.exited_before_signal and not (plan.is_clock and not run.stall):
         failures.append(f"it exited (code {run.exit_code}) before it was sent SIGTERM; a module runs until stopped; "
                         f"its last words:\n{run.last_words}")
-    elif gone is not None and run.signalled_at and gone < run.signalled_at:
+    elif gone is not None and run.signalled_at and gone < run.signalled_at and not plan.is_clock:
         failures.append("its liveliness token went before it was sent SIGTERM")
     if run.exit_code is None:
         failures.append("it did not exit within 10 s of SIGTERM")

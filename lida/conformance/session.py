@@ -9,6 +9,7 @@ to the wall clock: by the harness's own clock messages, or by the candidate's wh
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -253,6 +254,9 @@ class Session:
         self.run.ended_at = time.monotonic()
         if self.proc is None:
             return
+        if self.plan.is_clock and not self.run.stall:  # the clock module ends the run itself
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.proc.wait(EXIT_TIMEOUT_S)
         if self.proc.poll() is not None:
             self.run.exited_before_signal = True
             self.run.exit_code = self.proc.returncode

@@ -45,7 +45,8 @@ def test_a_crash_shows_the_candidates_last_words(grip_reference, tmp_path):
                        "tests.support.broken_module", "sensory_memory", "crash-on-bad-input", pacing="realtime")
     assert done.returncode == 1
     assert "RuntimeError: cannot handle decode on lida/a1/sim/sensors" in done.stdout
-    assert "health counts 0 invalid messages; it was sent 8" in done.stdout
+    # It dies on the first bad input, before or just after its first health: either way that is said.
+    assert "no health message" in done.stdout or "health counts 0 invalid messages; it was sent 8" in done.stdout
 
 
 def test_a_program_that_never_joins_is_named(grip_reference, tmp_path):

@@ -23,7 +23,7 @@ import msgpack
 from services.runtime.core import Core, Inputs, module_seed
 from services.runtime.declarations import build
 from services.runtime.envelope import Message
-from services.runtime.lockstep import Lockstep, Port
+from services.runtime.lockstep import Lockstep, Port, Promiser
 from services.runtime.wiring import Wiring
 from services.runtime.wiring import load as load_wiring
 
@@ -141,7 +141,7 @@ def replay_recording(recording: Recording, module: str) -> ReplayResult:
     rule = _lockstep(recording, mind, module) if lockstep else None
     promises = Promises(list(mind[module].publishes))
     tick = core.first_tick()
-    promises.promise(tick, tick - 1)
+    promises.promise(tick - 1)
     while tick <= last:
         inputs = _inputs(recording, manifests.get(tick), result)
         if rule is not None:
@@ -150,7 +150,7 @@ def replay_recording(recording: Recording, module: str) -> ReplayResult:
         expected = {c: bodies for c, bodies in outputs.get(tick, {}).items()}
         _compare(result, tick, produced, expected)
         promises.count(produced)
-        promises.promise(tick, core.next_output_tick(tick) - 1)
+        promises.promise(core.next_output_tick(tick) - 1)
         result.steps += 1
         result.last_tick = tick
         tick = core.next_step_tick(tick)
@@ -158,7 +158,7 @@ def replay_recording(recording: Recording, module: str) -> ReplayResult:
     if lockstep:
         ticks = int(recording.run.get("ticks", 0))
         if ticks:
-            promises.promise(ticks, ticks, final=True)
+            promises.promise(ticks, final=True)
         _compare_watermarks(result, promises.published, recorded)
     elif recorded:
         result.mismatches.append(f"{len(recorded)} watermarks in a realtime recording (only lockstep has them)")
@@ -167,24 +167,22 @@ def replay_recording(recording: Recording, module: str) -> ReplayResult:
 
 @dataclass
 class Promises:
-    """The watermarks the shell publishes for a module stepped as replay steps it (shell._promise)."""
+    """The watermarks the shell would publish for a module stepped as replay steps it (`Promiser`)."""
 
     channels: list[str]
     seqs: dict[str, int] = field(default_factory=dict)
-    promised: int = -2
+    rule: Promiser = field(default_factory=Promiser)
     published: list[tuple[int, int, dict[str, int], bool]] = field(default_factory=list)  # tick, through, seqs, final
 
     def count(self, produced: dict[str, list[Any]]) -> None:
         for channel, bodies in produced.items():
             self.seqs[channel] = self.seqs.get(channel, -1) + len(bodies)
 
-    def promise(self, _tick: int, through: int, final: bool = False) -> None:
-        """One after the first step's promise, each step's if it moved, and the final one."""
-        if through <= self.promised and not final:
-            return
-        self.promised = max(through, self.promised)
-        seqs = {c: self.seqs.get(c, -1) for c in self.channels}
-        self.published.append((max(self.promised, 0), self.promised, seqs, final))
+    def promise(self, through: int, final: bool = False) -> None:
+        made = self.rule.watermark(through, {c: self.seqs.get(c, -1) for c in self.channels}, final)
+        if made is not None:
+            tick, body = made
+            self.published.append((tick, body["through"], body["seqs"], body["final"]))
 
 
 def _compare_watermarks(result: ReplayResult, expected: list[tuple], recorded: list[Message]) -> None:

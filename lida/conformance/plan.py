@@ -129,13 +129,13 @@ def load(path: Path, module: str, folder: Path) -> Plan:
 def _take(plan: Plan, rec: Recorded, data: set[str], watermarks: set[str], own: dict[str, str]) -> None:
     message = rec.message
     if rec.topic in data:
-        plan.inputs.append(Event(message.tick, rec.topic, _payload(message), message))
+        plan.inputs.append(Event(message.tick, rec.topic, encode(message), message))
     elif rec.topic in watermarks:
         # A producer promises through T once it has stepped the tick after its previous promise:
         # that step is when the watermark is due, however far ahead T lies.
         previous = plan.promised.get(rec.topic, -2)
         plan.promised[rec.topic] = max(previous, message.body["through"])
-        plan.inputs.append(Event(previous + 1, rec.topic, _payload(message), message))
+        plan.inputs.append(Event(previous + 1, rec.topic, encode(message), message))
     elif rec.topic in own:
         plan.outputs[own[rec.topic]].append(message)
     elif rec.topic == plan.key(plan.module, "watermark"):
@@ -143,6 +143,3 @@ def _take(plan: Plan, rec: Recorded, data: set[str], watermarks: set[str], own: 
     elif rec.topic == plan.key(plan.module, "manifest"):
         plan.manifests.append(message)
 
-
-def _payload(message: Message) -> bytes:
-    return encode(message)

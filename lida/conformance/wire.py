@@ -1,15 +1,14 @@
 """The harness's side of the wire: one Zenoh session standing in for every other process of the mind.
 
-It joins the candidate's default loopback mesh (listening on another process's port and
-connecting to the candidate's), captures everything the candidate publishes, holds the
-liveliness tokens of the processes the candidate waits for, and publishes the recorded inputs.
+It joins the candidate's default loopback mesh as one of the other processes, captures
+everything the candidate publishes, holds the liveliness tokens of the processes the candidate
+waits for, and publishes the recorded inputs.
 Callbacks only append and note the candidate's promise; everything is checked afterwards.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import threading
 import time
 from dataclasses import dataclass, field
@@ -20,6 +19,8 @@ import zenoh
 
 from services.runtime.envelope import Message, encode
 from services.runtime.schemas import registry
+from services.runtime.settings import from_env
+from services.runtime.zenoh_session import open_session
 
 from .plan import Plan
 
@@ -47,16 +48,12 @@ class Wire:
     def __init__(self, plan: Plan, port_base: int) -> None:
         self.plan = plan
         names = plan.mind.processes
-        ports = {name: port_base + index for index, name in enumerate(names)}
         others = [n for n in names if n != plan.module]
-        conf = zenoh.Config()
-        conf.insert_json5("mode", '"peer"')
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("listen/endpoints", json.dumps([f"tcp/127.0.0.1:{ports[others[-1]]}"]))
-        conf.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{ports[plan.module]}"]))
-        conf.insert_json5("connect/retry", '{"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 2}')
+        # The mesh's own session, as the last of the others' processes: it listens on that
+        # process's port and connects to every other, the candidate's among them.
+        settings = from_env({"LIDA_ZENOH_PORT": str(port_base), "LIDA_AGENT": plan.run["agent"]})
         self.others = others
-        self.session = zenoh.open(conf)
+        self.session = open_session(settings, others[-1], names)
         self.captured: list[Captured] = []
         self.alive = Liveliness()
         self.done = Liveliness()

@@ -121,3 +121,22 @@ class Lockstep:
                 inputs[port] = taken
             self._buffers[port] = kept
         return inputs
+
+
+@dataclass
+class Promiser:
+    """The publishing side of the rule: which watermark a module's new promise makes, if any.
+
+    The first promise (before the first step) and every later one that moves go out; a final
+    one always does. `through` never goes back. The shell publishes what this returns; replay
+    checks recordings against it.
+    """
+
+    promised: int = -2
+
+    def watermark(self, through: int, seqs: Mapping[str, int], final: bool = False) -> tuple[int, dict] | None:
+        """(envelope tick, body) of the watermark to publish, or None when the promise did not move."""
+        if through <= self.promised and not final:
+            return None
+        self.promised = max(through, self.promised)
+        return max(self.promised, 0), {"through": self.promised, "seqs": dict(seqs), "final": final}

@@ -34,7 +34,7 @@ import zenoh
 from .core import Core, Inputs
 from .envelope import DecodeError, Message, decode, encode
 from .inbox import Inbox
-from .lockstep import Lockstep, Port
+from .lockstep import Lockstep, Port, Promiser
 from .schemas import Registry, registry
 from .settings import Settings
 from .wiring import Wiring, wiring
@@ -117,7 +117,7 @@ class Shell:
         self._clock = Clock()
         self._newest = -1
         self._alive: set[str] = set()
-        self._promised = -2
+        self._promiser = Promiser()
         self._last_tick = -1
         self._started = False  # the start-up barrier has passed
 
@@ -309,11 +309,10 @@ class Shell:
 
     def _promise(self, through: int, final: bool = False) -> None:
         """Publish a watermark if the promise moved (or on the final one)."""
-        if through <= self._promised and not final:
-            return
-        self._promised = max(through, self._promised)
         seqs = {c: self._seq.get(c, -1) for c in self.wiring.publishes}
-        self._publish("watermark", max(self._promised, 0), {"through": self._promised, "seqs": seqs, "final": final})
+        made = self._promiser.watermark(through, seqs, final)
+        if made is not None:
+            self._publish("watermark", *made)
 
     def _past_end(self, tick: int) -> bool:
         return self.settings.ticks > 0 and tick > self.settings.ticks

@@ -13,11 +13,11 @@ def watermark(tick: int, through: int, seq: int, final: bool = False) -> Message
 def stepped() -> Promises:
     """A module of period 10, phase 1, publishing once at tick 1, to its end at tick 30."""
     promises = Promises(["out"])
-    promises.promise(1, 0)
+    promises.promise(0)
     promises.count({"out": [{}]})
     for tick in (1, 11, 21):
-        promises.promise(tick, tick + 9)
-    promises.promise(30, 30, final=True)
+        promises.promise(tick + 9)
+    promises.promise(30, final=True)
     return promises
 
 

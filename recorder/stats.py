@@ -18,6 +18,7 @@ class KeyStats:
     messages: int = 0
     missing: int = 0
     reordered: int = 0
+    restarts: int = 0
     undecodable: int = 0
     mismatched: int = 0
     first_tick: int | None = None
@@ -29,8 +30,12 @@ class KeyStats:
 
         The expected seq starts at 0 (the recorder is up before any module publishes,
         so a first seq above 0 means messages were lost) and only moves forward: a
-        repeat or go-back is counted as a reordering and never cancels a gap.
+        repeat or go-back is counted as a reordering and never cancels a gap, except a seq of 0
+        after others: the publisher's next incarnation (PROTOCOL.md rule 9), counted in `restarts`.
         """
+        if seq == 0 and self.next_seq > 0:  # the publisher's process was started again: its seqs begin anew
+            self.restarts += 1
+            self.next_seq = 0
         if seq > self.next_seq:
             self.missing += seq - self.next_seq
         elif seq < self.next_seq:

@@ -264,17 +264,19 @@ class RecordingWriter:
         return report
 
     def counts(self) -> dict[str, str]:
-        """Totals, then per key: messages, reordered, undecodable, mismatched, tick range."""
+        """Totals, then per key: messages, reordered, restarts, undecodable, mismatched, tick range."""
         counts = {
             "messages": str(self.messages),
             "channels": str(len(self._channels)),
             "reordered": str(sum(s.reordered for s in self.stats.values())),
+            "restarts": str(sum(s.restarts for s in self.stats.values())),
             "undecodable": str(sum(s.undecodable for s in self.stats.values())),
             "dropped": str(self.dropped),
         }
         for key, s in self.stats.items():
             counts[f"{key}.messages"] = str(s.messages)
             counts[f"{key}.reordered"] = str(s.reordered)
+            counts[f"{key}.restarts"] = str(s.restarts)
             counts[f"{key}.undecodable"] = str(s.undecodable)
             counts[f"{key}.mismatched"] = str(s.mismatched)
             counts[f"{key}.first_tick"] = tick_text(s.first_tick)

@@ -55,6 +55,7 @@ class Lockstep:
         self._promises = {module: Promise() for module, _ in self._ports}
         self._received = dict.fromkeys(self._ports, -1)
         self._buffers: dict[str, list[Message]] = {port: [] for port in self._ports.values()}
+        self._first: dict[str, Promise] = {}  # the first promise heard from each producer (since it last went away)
 
     @property
     def producers(self) -> list[str]:
@@ -66,10 +67,47 @@ class Lockstep:
         promise = self._promises.get(module)
         if promise is None:
             return
+        self._first.setdefault(module, Promise(through, dict(seqs), final))
         if through >= promise.through:
             promise.through = through
             promise.seqs = dict(seqs)
         promise.final = promise.final or final
+
+    def unheard(self) -> list[str]:
+        """The producers no promise has come from yet, sorted."""
+        return sorted(module for module in self._promises if module not in self._first)
+
+    def joined_late(self) -> bool:
+        """True when a producer's first promise announced messages: this module joined a running mind."""
+        return any(seq >= 0 for promise in self._first.values() for seq in promise.seqs.values())
+
+    def adopt(self) -> None:
+        """Take what every producer's promise announces as received: those messages were published before
+        this module listened (it joined a running mind), and will never come."""
+        for module, promise in self._promises.items():
+            for channel, seq in promise.seqs.items():
+                if (module, channel) in self._received:
+                    self._received[(module, channel)] = max(self._received[(module, channel)], seq)
+
+    def resume_tick(self) -> int:
+        """The earliest tick every producer's first promise reaches: where a late joiner takes up the run."""
+        return min((p.through + 1 for p in self._first.values() if not p.final), default=0)
+
+    def forget(self, module: str) -> None:
+        """`module`'s process went away (PROTOCOL.md rule 9): its next incarnation counts seqs from 0 again.
+
+        Its promise keeps `through` and `final` (what it promised stays promised) but announces
+        no seqs, so this module waits for it at the next tick it has not promised, not for
+        messages its past life will never send.
+        """
+        promise = self._promises.get(module)
+        if promise is None:
+            return
+        promise.seqs = {}
+        for key in self._received:
+            if key[0] == module:
+                self._received[key] = -1
+        self._first.pop(module, None)
 
     def receive(self, module: str, channel: str, message: Message) -> bool:
         """Buffer one message of a consumed channel; False if this module does not consume it."""
@@ -133,10 +171,18 @@ class Promiser:
     """
 
     promised: int = -2
+    final: bool = False
+
+    def again(self, seqs: Mapping[str, int]) -> tuple[int, dict] | None:
+        """The last promise once more, with the seqs published since (for a consumer that came back)."""
+        if self.promised < -1:
+            return None
+        return max(self.promised, 0), {"through": self.promised, "seqs": dict(seqs), "final": self.final}
 
     def watermark(self, through: int, seqs: Mapping[str, int], final: bool = False) -> tuple[int, dict] | None:
         """(envelope tick, body) of the watermark to publish, or None when the promise did not move."""
         if through <= self.promised and not final:
             return None
         self.promised = max(through, self.promised)
+        self.final = self.final or final
         return max(self.promised, 0), {"through": self.promised, "seqs": dict(seqs), "final": final}

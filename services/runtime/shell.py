@@ -37,8 +37,11 @@ from .inbox import Inbox
 from .lockstep import Lockstep, Port, Promiser
 from .schemas import Registry, registry
 from .settings import Settings
+from .trust import Clock, ClockWatch, Trust
 from .wiring import Wiring, wiring
 from .zenoh_session import open_session
+
+__all__ = ["Clock", "Counters", "Shell"]
 
 HEALTH_PERIOD_S = 1.0
 STALL_WARN_S = 5.0
@@ -57,27 +60,6 @@ class Counters:
     steps: int = 0
     skipped: int = 0
     wait_s: float = 0.0
-
-
-@dataclass
-class Clock:
-    """The last realtime clock message heard: its tick, pace, and when (monotonic s) it arrived."""
-
-    tick: int = -1
-    rate: float = 1.0
-    every: int = 1
-    at: float = 0.0
-
-    def now(self, wall: float) -> int:
-        """The tick the clock's pace has reached by `wall`, never past its next message."""
-        if self.tick < 0:
-            return -1
-        ahead = min((wall - self.at) * 1000.0 * self.rate, self.every)  # min first: a huge rate is no overflow
-        return self.tick + max(0, int(ahead))
-
-    def wall_of(self, tick: int) -> float:
-        """When (monotonic s) the clock's pace reaches `tick`."""
-        return self.at + (tick - self.tick) / (1000.0 * self.rate)
 
 
 class Shell:
@@ -114,7 +96,14 @@ class Shell:
         self._done: set[str] = set()
         self._done_token: Any = None
         self._clock_key = settings.key(self.mind.clock, "clock")
-        self._clock = Clock()
+        self._clock = Clock()  # the trusted clock (realtime)
+        self._clocks = ClockWatch()
+        self.trust = Trust(self._owners())
+        self._alive_prefix = f"{settings.prefix}/alive/"
+        self._consumers = {m for m in self.mind.names if any(i.module == name for i in self.mind[m].inputs)}
+        self._left: set[str] = set()  # processes whose token went away after the barrier
+        self._at = -1  # the tick this module steps next (lockstep, and the clock module's realtime)
+        self._max_through = -1  # the largest promise accepted from any producer (lockstep)
         self._newest = -1
         self._alive: set[str] = set()
         self._promiser = Promiser()
@@ -187,17 +176,48 @@ class Shell:
                 entity.undeclare()
         self.session.close()
 
+    def _owners(self) -> dict[str, str]:
+        """Every consumed key and the module that publishes on it (rule 5: src is the key's module)."""
+        owners = {self.settings.key(i.module, i.channel): i.module for i in self.wiring.inputs}
+        owners |= {self.settings.key(m, "watermark"): m for m in self.wiring.producers}
+        owners[self.settings.key(self.mind.clock, "clock")] = self.mind.clock
+        return owners
+
     # ----- receiving -------------------------------------------------------------
     def _on_sample(self, sample: zenoh.Sample) -> None:
         self.inbox.put(str(sample.key_expr), sample.payload.to_bytes())
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
-        module = str(sample.key_expr).rsplit("/", 1)[-1]
+        key = str(sample.key_expr)
+        module = key.rsplit("/", 1)[-1]
         if sample.kind == zenoh.SampleKind.PUT:
             self._alive.add(module)
+            self.inbox.put(key, b"+")  # queued behind the data that came before it
         else:
             self._alive.discard(module)
-        self.inbox.wake()
+            self.inbox.put(key, b"-")
+
+    def _on_token(self, module: str, joined: bool) -> None:
+        """A process went or came back (rule 9); in lockstep a producer greets a returning consumer with its promise."""
+        if not self._started or module == self.name:
+            return
+        if not joined:
+            self.log.warning("%s: %s left the mind", self.name, module)
+            self._left.add(module)
+            self.trust.forget(module)
+            self.lockstep.forget(module)
+            if module == self.mind.clock:
+                self._clocks.forget()
+                self._clock = Clock()
+            return
+        if module not in self._left:  # present since the barrier: not a comeback
+            return
+        self._left.discard(module)
+        self.log.info("%s: %s is back", self.name, module)
+        if self.settings.pacing == "lockstep" and module in self._consumers:
+            made = self._promiser.again({c: self._seq.get(c, -1) for c in self.wiring.publishes})
+            if made is not None:
+                self._publish("watermark", *made)
 
     def _invalid(self, key: str, kind: str, reason: str) -> None:
         self.counters.invalid += 1
@@ -211,6 +231,9 @@ class Shell:
         items = self.inbox.drain(max(timeout, 0.0))
         self.counters.wait_s += time.monotonic() - start
         for key, payload in items:
+            if key.startswith(self._alive_prefix):
+                self._on_token(key[len(self._alive_prefix) :], payload == b"+")
+                continue
             self.counters.msgs_in += 1
             self._accept(key, payload)
         if self._started and time.monotonic() >= self._next_health:
@@ -232,27 +255,60 @@ class Shell:
             return None
         return message
 
+    def _trusted(self, key: str, payload: bytes, schema: str) -> Message | None:
+        """The message if it is valid (section 2.1) and trusted (rules 5-7); else counted, logged once, None."""
+        message = self._valid(key, payload, schema)
+        if message is None:
+            return None
+        verdict = self.trust.check(key, message, self._reference())
+        if verdict is not None:
+            self._invalid(key, *verdict)
+            return None
+        self.trust.accept(key, message)
+        return message
+
+    def _reference(self) -> int:
+        """This module's own time, which no message may be stamped far past (rule 7)."""
+        if self.settings.pacing == "lockstep":
+            return max(self._at, self._max_through)
+        if self.is_clock:
+            return self._at
+        return self._clocks.reference(time.monotonic())
+
     def _accept(self, key: str, payload: bytes) -> None:
         if key in self._data:
             module, channel, schema = self._data[key]
-            message = self._valid(key, payload, schema)
+            message = self._trusted(key, payload, schema)
             if message is not None:
                 self._newest = max(self._newest, message.tick)
                 self.lockstep.receive(module, channel, message)
         elif key in self._watermarks:
-            message = self._valid(key, payload, "watermark")
+            message = self._trusted(key, payload, "watermark")
             if message is not None:
                 body = message.body
-                module = self._watermarks[key]
-                self.lockstep.promise(module, body["through"], body["seqs"], body["final"])
+                self._max_through = max(self._max_through, body["through"])
+                self.lockstep.promise(self._watermarks[key], body["through"], body["seqs"], body["final"])
         elif key == self._clock_key:
             message = self._valid(key, payload, "clock")
-            if message is not None and message.tick > self._clock.tick:
-                body = message.body
-                self._clock = Clock(message.tick, body["rate"], int(body.get("every", 1)), time.monotonic())
-                self._newest = max(self._newest, message.tick)
+            if message is not None:
+                self._hear_clock(key, message)
         else:
             self._invalid(key, "key", "not a key this module consumes")
+
+    def _hear_clock(self, key: str, message: Message) -> None:
+        """Rule 8: follow a clock message only if the clock could have sent it (a newcomer: once confirmed)."""
+        verdict = self.trust.check(key, message, None)
+        if verdict is None:
+            kind, reason = self._clocks.hear(message, time.monotonic())
+            if kind == "pending":
+                return
+            verdict = (kind, reason) if kind == "clock" else None
+        if verdict is not None:
+            self._invalid(key, *verdict)
+            return
+        self.trust.accept(key, message)
+        self._clock = self._clocks.trusted
+        self._newest = max(self._newest, message.tick)
 
     def _wait(self, condition: Callable[[], bool], what: Callable[[], None] | None = None) -> bool:
         """Pump until condition holds; False if stopping first."""
@@ -320,7 +376,9 @@ class Shell:
     def _run_lockstep(self) -> None:
         tick = self.core.first_tick()
         self._promise(tick - 1)
+        tick = self._join_at(tick)
         while not self.stopping:
+            self._at = tick
             if self._past_end(tick):
                 self._promise(self.settings.ticks, final=True)
                 if self.is_clock:
@@ -336,9 +394,33 @@ class Shell:
             self._promise(self.core.next_output_tick(tick) - 1)
             tick = self.core.next_step_tick(tick)
 
+    def _join_at(self, tick: int) -> int:
+        """The tick to start at: `tick`, or (a process started again in a running mind) where its producers are.
+
+        Every producer's first watermark comes at once: at a mind's start it is the producer's
+        first promise, announcing nothing; to a process that joins late it is the producer's
+        latest promise, published again because this consumer's token came back (`_on_token`).
+        """
+
+        def say() -> None:
+            self.log.info("%s: waiting for the first promise of %s", self.name, ", ".join(self.lockstep.unheard()))
+
+        if not self._wait(lambda: not self.lockstep.unheard(), say) or not self.lockstep.joined_late():
+            return tick
+        self.lockstep.adopt()
+        start = max(tick, self.lockstep.resume_tick())
+        start += (self.core.params.phase - start) % self.core.params.period
+        self.log.info("%s: joining a running mind at tick %d", self.name, start)
+        self._at = start
+        self._promise(start - 1)
+        return start
+
     def _on_stall(self, tick: int) -> None:
         """Lockstep waited long: say for what, so a hung mind explains itself."""
         waiting = ", ".join(self.lockstep.waiting(tick)) or "nothing"
+        gone = [m for m in self.lockstep.producers if m not in self._alive]
+        if gone:
+            waiting += f"; {', '.join(gone)} not running: start it again to go on, or stop the mind"
         self.log.warning("%s: tick %d still waiting for %s", self.name, tick, waiting)
 
     def _on_done(self, sample: zenoh.Sample) -> None:
@@ -406,6 +488,7 @@ class Shell:
         self._linger()
 
     def _clock_step(self, tick: int, inputs: Inputs) -> None:
+        self._at = tick
         if tick % CLOCK_EVERY == 0:
             self._publish("clock", tick, {"rate": self.settings.rate, "every": CLOCK_EVERY})
         self._step(tick, inputs)

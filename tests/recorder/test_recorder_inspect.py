@@ -38,13 +38,26 @@ def test_summary_counts_channels_ticks_and_gaps(mcap_path: Path) -> None:
             "reordered": 0,
         },
     ]
-    assert s["totals"] == {"messages": 5, "channels": 2, "gaps": 2, "reordered": 0, "undecodable": 1, "dropped": 0}
+    assert s["totals"] == {
+        "messages": 5, "channels": 2, "gaps": 2, "reordered": 0, "restarts": 0, "undecodable": 1, "dropped": 0
+    }
     assert (s["first_tick"], s["last_tick"], s["duration_ticks"]) == (100, 1000, 900)
     assert s["metadata"] == ["lida.counts", "lida.gaps", "lida.run"]
     text = format_summary(s)
     assert CLOCK in text and HEALTH in text and "INCOMPLETE" in text and "undecodable 1" in text
     assert "900 ticks = 0.900 s" in text
     print(text)
+
+
+def test_a_publisher_started_again_counts_as_a_restart_not_a_reordering(mcap_path: Path) -> None:
+    with RecordingWriter(mcap_path, {"lida.run": {"agent": "a1"}}) as writer:
+        for at, seq in enumerate((0, 1, 2, 0, 1, 1, 3)):  # a new incarnation at the second 0; a repeat; a gap
+            writer.write(CLOCK, payload("clock", seq, 100 + at), at)
+    s = summary(mcap_path)
+    assert s["totals"]["restarts"] == 1
+    assert s["totals"]["reordered"] == 1
+    assert s["totals"]["gaps"] == 1
+    assert "restarts 1" in format_summary(s)
 
 
 def test_a_clean_recording_is_complete(mcap_path: Path) -> None:

@@ -1,0 +1,357 @@
+"""deploy/README.md's secure profile (deploy/secure/), run as written: TLS both ways and access control by certificate.
+
+The test makes its certificates with deploy/secure/make-certs, copies the profile's files with only the
+certificate directory, the ports and the simulator host's address put in, and runs the two-host recipe on
+loopback: the simulator's host's router (router.json5) with `honcho start sim recorder`, the mind's host's
+router (mind-host.json5, connected to the first over TLS with the routers' certificate) with the six
+cognitive modules, every process a client of its own router with the mind's certificate (client.json5).
+While the realtime mind runs:
+
+- peers without a certificate, with the mind's common name from another CA, or with plain TCP are refused;
+- an observer (observer.json5, the observer's certificate) receives the mind's messages and tokens, and
+  what it puts, deletes and declares on the mind's keys (a clock stamped tick 2**40 on sim/clock, motor
+  commands on sms/motor, undecodable bytes on both, a liveliness token) never reaches the mind: not in the
+  recording, not in the modules' count of invalid messages, not among the tokens;
+- and a peer with the mind's certificate that puts undecodable bytes on sim/clock once is heard by every
+  module that consumes it (each counts exactly one invalid message): the same counter would have shown
+  the observer's messages, had the routers let them through.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import threading
+import time
+from collections import defaultdict
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from recorder.reader import finished, metadata, read
+from services.runtime.envelope import Message, decode, encode
+from services.runtime.zenoh_session import free_port_base
+from tests.support.procs import ROOT
+
+pytestmark = pytest.mark.e2e
+
+PYTHON = ".venv/bin/python"
+HONCHO = ".venv/bin/honcho"
+MAKE_CERTS = "deploy/secure/make-certs"
+SECURE = ROOT / "deploy" / "secure"
+CERTS = "deploy/secure/certs"  # the certificate directory the profile's files name
+PORT = "7447"  # the port they name
+SIM_HOST = "192.0.2.10"  # the placeholder of deploy/secure/mind-host.json5 for the simulator's host
+AGENT = "a1"
+COGNITIVE = ["sensory_memory", "perception", "workspace", "global_workspace", "procedural", "sms"]
+TICKS = 4000
+FORGED_TICK = 2**40
+RUN_TIMEOUT_S = 90
+REFUSE_TIMEOUT_MS = 3000
+
+
+def _key(module: str, channel: str) -> str:
+    return f"lida/{AGENT}/{module}/{channel}"
+
+
+CLOCK, MOTOR, SENSORS = _key("sim", "clock"), _key("sms", "motor"), _key("sim", "sensors")
+FORGED = {
+    CLOCK: encode(Message("clock", 1, "sim", 10**9, FORGED_TICK, {"rate": 1.0, "every": 50})),
+    MOTOR: encode(
+        Message(
+            "motor_commands",
+            1,
+            "sms",
+            10**9,
+            FORGED_TICK,
+            {"commands": [{"motor": "grip", "value": 1e9}], "plan": "forged"},
+        )
+    ),
+}
+GARBAGE = b"\xc1 not an envelope"
+
+
+def _profile(folder: Path, name: str, out: str, certs: Path, **replace: str) -> Path:
+    """A copy of deploy/secure/<name> naming `certs` and the given replacements (each must occur)."""
+    text = (SECURE / name).read_text()
+    for old, new in {CERTS: str(certs), **replace}.items():
+        assert old in text, f"{name} no longer names {old}"
+        text = text.replace(old, new)
+    path = folder / out
+    path.write_text(text)
+    return path
+
+
+def _env(**run: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_") and k != "ZENOH_CONFIG"}
+    env.update(PYTHONUNBUFFERED="1", **run)
+    return env
+
+
+def _start(args: list[str], log: Path, **run: str) -> subprocess.Popen:
+    out = open(log, "w")  # noqa: SIM115 - closed with the process
+    return subprocess.Popen(
+        args, cwd=ROOT, env=_env(**run), stdout=out, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
+
+
+def _stop(proc: subprocess.Popen) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    try:
+        return proc.wait(30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        return proc.wait(10)
+
+
+def _routing(log: Path, proc: subprocess.Popen, timeout: float = 60.0) -> bool:
+    """Wait for lida.router to say it is routing (False if it stopped or took too long)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if "lida.router: routing with" in log.read_text():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def _peer(
+    port: int, ca: Path, cert: Path | None = None, protocol: str = "tls", timeout_ms: int = REFUSE_TIMEOUT_MS
+) -> zenoh.Config:
+    """A client of the router on `port` trusting `ca`, showing `cert` (.pem and .key) if given."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("connect/endpoints", json.dumps([f"{protocol}/127.0.0.1:{port}"]))
+    conf.insert_json5("connect/timeout_ms", str(timeout_ms))
+    tls: dict[str, object] = {"root_ca_certificate": str(ca)}
+    if cert is not None:
+        tls.update(connect_certificate=f"{cert}.pem", connect_private_key=f"{cert}.key", enable_mtls=True)
+    conf.insert_json5("transport/link/tls", json.dumps(tls))
+    return conf
+
+
+def _refused(conf: zenoh.Config) -> str:
+    """Why opening a session with `conf` failed ('' if it opened)."""
+    try:
+        session = zenoh.open(conf)
+    except zenoh.ZError as exc:
+        return str(exc) or "refused"
+    session.close()
+    return ""
+
+
+class Observer:
+    """The observer's session: everything it receives on lida/<agent>/**, and its attempts to publish."""
+
+    def __init__(self, conf: zenoh.Config) -> None:
+        self.session = zenoh.open(conf)
+        self.lock = threading.Lock()
+        self.samples: list[tuple[str, bytes]] = []
+        self.tokens: set[str] = set()
+        self.invalid: dict[str, int] = {}  # the latest health's count of invalid messages, per module
+        self.attempts = 0
+        self.stop = threading.Event()
+        self._sub = self.session.declare_subscriber(f"lida/{AGENT}/**", self._on_sample)
+        self._alive = self.session.liveliness().declare_subscriber(
+            f"lida/{AGENT}/alive/*", self._on_token, history=True
+        )
+        self._thread = threading.Thread(target=self._attack, daemon=True)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        key, payload = str(sample.key_expr), sample.payload.to_bytes()
+        with self.lock:
+            self.samples.append((key, payload))
+            if key.endswith("/health") and sample.kind == zenoh.SampleKind.PUT:
+                message = decode(payload, key)
+                self.invalid[message.src] = message.body["invalid"]
+
+    def _on_token(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            with self.lock:
+                self.tokens.add(str(sample.key_expr).rsplit("/", 1)[-1])
+
+    def received(self, key: str) -> list[bytes]:
+        with self.lock:
+            return [payload for k, payload in self.samples if k == key]
+
+    def wait(self, condition, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if condition():
+                    return True
+            time.sleep(0.05)
+        return False
+
+    def start_attack(self) -> None:
+        self._token = self.session.liveliness().declare_token(f"lida/{AGENT}/alive/intruder")
+        self._thread.start()
+
+    def _attack(self) -> None:
+        publishers = {key: self.session.declare_publisher(key) for key in FORGED}
+        while not self.stop.wait(0.02):
+            for key, forged in FORGED.items():
+                publishers[key].put(forged)
+                self.session.put(key, GARBAGE)
+                self.session.delete(key)
+                self.attempts += 3
+
+    def close(self) -> None:
+        self.stop.set()
+        if self._thread.is_alive():
+            self._thread.join(5)
+        if not self.session.is_closed():
+            self.session.close()
+
+
+def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_observer(tmp_path):
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl is not installed: deploy/secure/make-certs cannot make the test's certificates")
+    started = time.monotonic()
+    certs, foreign = tmp_path / "certs", tmp_path / "foreign"
+    for folder in (certs, foreign):  # foreign: another CA, whose certificates name the same common names
+        made = subprocess.run(
+            [MAKE_CERTS, str(folder), "127.0.0.1"], cwd=ROOT, capture_output=True, text=True, timeout=60
+        )
+        assert made.returncode == 0, made.stdout + made.stderr
+    base = free_port_base(2)
+    port_a, port_b = base, base + 1
+    router_a = _profile(tmp_path, "router.json5", "router.json5", certs, **{PORT: str(port_a)})
+    router_b = _profile(
+        tmp_path,
+        "mind-host.json5",
+        "mind-host.json5",
+        certs,
+        **{f"tls/{SIM_HOST}:{PORT}": f"tls/127.0.0.1:{port_a}", PORT: str(port_b)},
+    )
+    client_a = _profile(tmp_path, "client.json5", "client-a.json5", certs, **{PORT: str(port_a)})
+    client_b = _profile(tmp_path, "client.json5", "client-b.json5", certs, **{PORT: str(port_b)})
+    observer_conf = _profile(tmp_path, "observer.json5", "observer.json5", certs, **{PORT: str(port_a)})
+    recording = tmp_path / "run.mcap"
+    run = {
+        "LIDA_PACING": "realtime",
+        "LIDA_TICKS": str(TICKS),
+        "LIDA_SEED": "0",
+        "LIDA_RECORDING": str(recording),
+        "LIDA_STORE": str(tmp_path / "store"),
+    }
+
+    procs: dict[str, subprocess.Popen] = {}
+    control: zenoh.Session | None = None
+    observer: Observer | None = None
+    world_rc: int | None = None
+    heard, before, after, tokens, codes = False, {}, {}, [], {}
+    try:
+        procs["router-a"] = _start([PYTHON, "-m", "lida.router", str(router_a)], tmp_path / "router-a.log")
+        procs["router-b"] = _start([PYTHON, "-m", "lida.router", str(router_b)], tmp_path / "router-b.log")
+        for name in ("router-a", "router-b"):
+            assert _routing(tmp_path / f"{name}.log", procs[name]), (tmp_path / f"{name}.log").read_text()
+        ca = certs / "ca.pem"
+        control = zenoh.open(_peer(port_a, ca, certs / "mind", timeout_ms=30_000))  # the mind's certificate
+        observer = Observer(zenoh.Config.from_file(str(observer_conf)))
+        strangers = {
+            "no certificate": _peer(port_a, ca),
+            "the mind's common name from another CA": _peer(port_a, ca, foreign / "mind"),
+            "the observer's common name from another CA": _peer(port_a, ca, foreign / "observer"),
+            "plain TCP": _peer(port_a, ca, protocol="tcp"),
+        }
+        with ThreadPoolExecutor(len(strangers)) as pool:
+            refusals = dict(zip(strangers, pool.map(_refused, strangers.values()), strict=True))
+
+        procs["mind"] = _start([HONCHO, "start", *COGNITIVE], tmp_path / "mind.log", ZENOH_CONFIG=str(client_b), **run)
+        procs["world"] = _start(
+            [HONCHO, "start", "sim", "recorder"], tmp_path / "world.log", ZENOH_CONFIG=str(client_a), **run
+        )
+        if observer.wait(lambda: any(k == SENSORS for k, _ in observer.samples), RUN_TIMEOUT_S):
+            observer.start_attack()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                world_rc = procs["world"].wait(RUN_TIMEOUT_S)
+        # The modules' counts are cumulative: after the run, each of the six has counted all it refused.
+        if world_rc == 0 and observer.wait(lambda: all(m in observer.invalid for m in COGNITIVE), 15):
+            with observer.lock:
+                before = {m: observer.invalid[m] for m in COGNITIVE}
+            # The modules go on after the simulator's end (each pumps until stopped, health every second):
+            # one undecodable clock from the mind's certificate is counted once by each of the six.
+            control.put(CLOCK, GARBAGE)
+            heard = observer.wait(lambda: all(observer.invalid.get(m) == 1 for m in COGNITIVE), 10)
+            time.sleep(2.5)  # the observer attacking still: two more health messages each
+            with observer.lock:
+                after = dict(observer.invalid)
+            replies = control.liveliness().get(f"lida/{AGENT}/alive/*", timeout=5)
+            tokens = sorted({str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok})
+        observer.close()
+        codes = {name: _stop(procs[name]) for name in ("world", "mind", "router-b", "router-a")}
+    finally:
+        for session in (observer, control):
+            if session is not None:
+                with contextlib.suppress(Exception):  # closed already, or closing anyway
+                    session.close()
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)  # anything honcho left behind
+            proc.wait(10)
+    logs = "\n".join(f"== {p.name}\n{p.read_text()[-2500:]}" for p in sorted(tmp_path.glob("*.log")))
+
+    # Strangers are refused at the handshake: the session does not open.
+    assert all(refusals.values()), f"{refusals}\n{logs}"
+
+    assert observer.received(SENSORS), f"the observer never received the simulator's sensors\n{logs}"
+
+    # The mind ran, over the two routers, to its end, and the recording is complete.
+    assert world_rc == 0, f"the simulator's host did not finish on its own (rc {world_rc})\n{logs}"
+    mind_log = (tmp_path / "mind.log").read_text()
+    assert all(f"{name}.1 stopped (rc=0)" in mind_log for name in COGNITIVE), logs
+    assert codes["router-a"] == 0 and codes["router-b"] == 0, logs
+    assert finished(recording), logs
+    meta = metadata(recording)
+    assert meta["lida.gaps"]["complete"] == "true", meta["lida.gaps"]
+    counts = meta["lida.counts"]
+    assert counts["undecodable"] == "0" and counts["dropped"] == "0", counts
+    recorded = list(read(recording))
+    by_key: dict[str, list[Message]] = defaultdict(list)
+    for r in recorded:
+        by_key[r.topic].append(r.message)
+    assert by_key[SENSORS][-1].tick >= TICKS - 10, "the simulator did not reach the end tick"
+    assert by_key[CLOCK], "no clock messages from the simulator itself"
+
+    # Nothing the observer sent reached the mind: no forged message recorded, no invalid one counted.
+    forged = [r for r in recorded if r.message.tick >= FORGED_TICK or r.message.body.get("plan") == "forged"]
+    assert not forged, forged[:3]
+    for key in (CLOCK, MOTOR):
+        assert counts.get(f"{key}.undecodable", "0") == "0"
+        seqs = [m.seq for m in by_key[key]]
+        assert seqs == list(range(len(seqs))), f"{key}: not the mind's own sequence"
+    # Health may be dropped under load (it is sent with congestion control DROP): the simulator's last one
+    # recorded, and each module's first after the run as the observer heard it, count every invalid message.
+    assert by_key[_key("sim", "health")], "the simulator's health was not recorded"
+    recorded_invalid = {m: msgs[-1].body["invalid"] for m in ["sim", *COGNITIVE] if (msgs := by_key[_key(m, "health")])}
+    assert recorded_invalid == dict.fromkeys(recorded_invalid, 0), recorded_invalid
+    assert before == dict.fromkeys(COGNITIVE, 0), f"after the run, the modules counted invalid messages: {before}"
+    invalid = {"sim": recorded_invalid["sim"], **before}
+    # ...while one message from the mind's certificate, after the recording, was counted by all six.
+    assert heard and all(after[m] == 1 for m in COGNITIVE), after
+    assert "intruder" not in tokens and set(COGNITIVE) <= set(tokens), tokens
+
+    # The observer received the mind's messages and tokens.
+    seen = [decode(p, SENSORS).seq for p in observer.received(SENSORS)]
+    assert seen == [m.seq for m in by_key[SENSORS]], "the observer's sensors differ from the recording's"
+    assert set(COGNITIVE) | {"sim", "recorder"} <= observer.tokens, observer.tokens
+    assert observer.attempts > 0
+
+    seen_last = by_key[SENSORS][-1].tick
+    why = {name: reason.split(" at ")[0] for name, reason in refusals.items()}
+    print(
+        f"\nsecure mesh: refused {why}; recorded {len(recorded)} messages, sensors to tick {seen_last};"
+        f" the observer received {len(observer.samples)}, and none of its {observer.attempts} puts and deletes"
+        f" on {CLOCK} and {MOTOR} reached the mind (invalid {invalid}); one undecodable clock from the mind's"
+        f" certificate: invalid {after}; tokens {tokens}; {time.monotonic() - started:.1f} s"
+    )

@@ -504,6 +504,8 @@ class Shell:
                 self._pump(min(max(wait, 0.0), 0.05))
                 continue
             due = max(tick, self._latest_due(min(now, self.settings.ticks) if self.settings.ticks else now))
+            if self.counters.steps == 0 and due > tick + CLOCK_EVERY:
+                self.log.info("%s: joining a running mind at tick %d", self.name, due)
             self.counters.skipped += (due - tick) // self.core.params.period
             self._pump(0)
             self._step(due, self.lockstep.take())

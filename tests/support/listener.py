@@ -17,6 +17,7 @@ class Listener:
     def __init__(self, settings: Settings, processes: list[str], name: str = "recorder") -> None:
         self.settings = settings
         self.messages: list[Message] = []
+        self.arrived: list[float] = []  # monotonic s at which each of `messages` arrived
         self.raw: list[tuple[str, bytes]] = []
         self._lock = threading.Lock()
         self.session = open_session(settings, name, processes)
@@ -29,11 +30,17 @@ class Listener:
             self.raw.append((key, payload))
             with contextlib.suppress(Exception):
                 self.messages.append(decode(payload, key))
+                self.arrived.append(time.monotonic())
 
     def on(self, key_suffix: str) -> list[Message]:
         """Messages whose key ends with `key_suffix`, in arrival order."""
         with self._lock:
             return [m for m in self.messages if m.key.endswith(key_suffix)]
+
+    def since(self, wall: float) -> list[tuple[float, Message]]:
+        """(arrival, message) of what arrived at or after monotonic `wall`."""
+        with self._lock:
+            return [(at, m) for at, m in zip(self.arrived, self.messages, strict=True) if at >= wall]
 
     def wait_for(self, predicate, timeout: float) -> bool:  # noqa: ANN001
         """Poll until predicate() or timeout."""

@@ -26,11 +26,10 @@ real mass is what makes it err, one way for a heavier object and the other for a
 from __future__ import annotations
 
 import math
-import threading
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from filterpy.kalman import KalmanFilter
 
 from .kinematics import Arm, Pose
 
@@ -95,21 +94,6 @@ def load_motion(arm: Arm, pose: Pose, mass: float, gains: tuple[float, float, fl
     return dt * torques / np.asarray(gains, dtype=float)
 
 
-def kalman_filter(**dims: int) -> Any:
-    """filterpy's KalmanFilter, imported on first use: filterpy.kalman brings scipy.stats, 1.4 s of the SMS's 1.7 s
-    of imports, which a process started again in a running mind must not wait for before it steps (`preload`)."""
-    from filterpy.kalman import KalmanFilter  # noqa: PLC0415 - see the docstring
-
-    return KalmanFilter(**dims)
-
-
-def preload() -> threading.Thread:
-    """Import filterpy in the background while the process joins the mind, so the first plan does not wait."""
-    thread = threading.Thread(target=kalman_filter, kwargs={"dim_x": 1, "dim_z": 1}, name="filterpy", daemon=True)
-    thread.start()
-    return thread
-
-
 class Estimator:
     """One plan's estimate of the joints: filterpy's Kalman filter with eta on the correction."""
 
@@ -117,7 +101,7 @@ class Estimator:
         """Start at the sensed joints `start`; eta is fixed for the plan (read once, line 1199)."""
         self.params = params
         self.eta = float(eta_value) if params.kind == "memory" else 1.0
-        self.kf = kalman_filter(dim_x=3, dim_z=3, dim_u=3)
+        self.kf = KalmanFilter(dim_x=3, dim_z=3, dim_u=3)
         self.kf.x = np.asarray(start, dtype=float).reshape(3, 1)
         self.kf.F = np.eye(3)  # A
         self.kf.B = np.eye(3)  # B

@@ -3,11 +3,9 @@
 from services.runtime.service import run
 
 from .core import SmsCore
-from .estimation import preload
 
 
 def main() -> None:
-    preload()
     run("sms", SmsCore)
 
 

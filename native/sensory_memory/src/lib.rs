@@ -9,6 +9,7 @@ pub mod pyrepr;
 pub mod schemas;
 pub mod settings;
 pub mod shell;
+pub mod trust;
 pub mod wiring;
 
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -28,6 +28,8 @@ pub struct Lockstep {
     promises: BTreeMap<String, Promise>,
     received: Vec<i64>,
     buffers: Vec<(String, Vec<Message>)>,
+    /// The first promise heard from each producer (since it last went away).
+    first: BTreeMap<String, Promise>,
 }
 
 impl Lockstep {
@@ -41,17 +43,67 @@ impl Lockstep {
             }
         }
         let received = vec![-1; ports.len()];
-        Lockstep { ports, promises, received, buffers }
+        Lockstep { ports, promises, received, buffers, first: BTreeMap::new() }
+    }
+
+    /// The producers, sorted.
+    pub fn producers(&self) -> Vec<String> {
+        self.promises.keys().cloned().collect()
     }
 
     /// A producer's watermark arrived; an older promise never takes back a newer one.
     pub fn promise(&mut self, module: &str, through: i64, seqs: Vec<(String, i64)>, final_: bool) {
         let Some(p) = self.promises.get_mut(module) else { return };
+        self.first
+            .entry(module.to_string())
+            .or_insert_with(|| Promise { through, seqs: seqs.clone(), final_ });
         if through >= p.through {
             p.through = through;
             p.seqs = seqs;
         }
         p.final_ = p.final_ || final_;
+    }
+
+    /// The producers no promise has come from yet, sorted.
+    pub fn unheard(&self) -> Vec<String> {
+        self.promises.keys().filter(|m| !self.first.contains_key(*m)).cloned().collect()
+    }
+
+    /// True when a producer's first promise announced messages: this module joined a running mind.
+    pub fn joined_late(&self) -> bool {
+        self.first.values().any(|p| p.seqs.iter().any(|(_, seq)| *seq >= 0))
+    }
+
+    /// Take what every producer's promise announces as received: those messages were published
+    /// before this module listened (it joined a running mind), and will never come.
+    pub fn adopt(&mut self) {
+        for (module, promise) in &self.promises {
+            for (channel, seq) in &promise.seqs {
+                if let Some(i) = self.ports.iter().position(|p| p.module == *module && p.channel == *channel) {
+                    self.received[i] = self.received[i].max(*seq);
+                }
+            }
+        }
+    }
+
+    /// The earliest tick every producer's first promise reaches: where a late joiner takes up the run.
+    pub fn resume_tick(&self) -> i64 {
+        self.first.values().filter(|p| !p.final_).map(|p| p.through + 1).min().unwrap_or(0)
+    }
+
+    /// `module`'s process went away (PROTOCOL.md rule 9): its next incarnation counts seqs from 0
+    /// again. Its promise keeps `through` and `final` (what it promised stays promised) but
+    /// announces no seqs, so this module waits for it at the next tick it has not promised, not
+    /// for messages its past life will never send.
+    pub fn forget(&mut self, module: &str) {
+        let Some(promise) = self.promises.get_mut(module) else { return };
+        promise.seqs.clear();
+        for (i, port) in self.ports.iter().enumerate() {
+            if port.module == module {
+                self.received[i] = -1;
+            }
+        }
+        self.first.remove(module);
     }
 
     /// Buffer one message of a consumed channel; false if this module does not consume it.
@@ -130,5 +182,49 @@ impl Lockstep {
             *buffer = kept;
         }
         inputs
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn port(module: &str, port: &str) -> Port {
+        Port { module: module.into(), channel: "out".into(), port: port.into() }
+    }
+
+    fn seqs(seq: i64) -> Vec<(String, i64)> {
+        vec![("out".to_string(), seq)]
+    }
+
+    #[test]
+    fn a_forgotten_producer_announces_no_seqs_but_keeps_its_promise() {
+        let mut lockstep = Lockstep::new(vec![port("p", "in")]);
+        lockstep.promise("p", 9, seqs(4), false);
+        assert!(!lockstep.ready(10)); // out 0..4 not here
+        lockstep.forget("p");
+        assert!(lockstep.ready(10)); // they will never come: the promise through 9 stands
+        assert!(!lockstep.ready(11));
+    }
+
+    #[test]
+    fn a_late_joiner_adopts_what_its_producers_announced_and_resumes_where_they_are() {
+        let mut lockstep = Lockstep::new(vec![port("p", "in"), port("q", "other")]);
+        lockstep.promise("p", 1209, seqs(120), false);
+        assert_eq!(lockstep.unheard(), ["q"]);
+        lockstep.promise("q", 1199, seqs(40), false);
+        assert!(lockstep.joined_late());
+        assert_eq!(lockstep.resume_tick(), 1200);
+        assert!(!lockstep.ready(1200));
+        lockstep.adopt();
+        assert!(lockstep.ready(1200));
+    }
+
+    #[test]
+    fn a_mind_that_starts_is_not_a_late_joiner() {
+        let mut lockstep = Lockstep::new(vec![port("p", "in")]);
+        lockstep.promise("p", -1, seqs(-1), false);
+        assert!(!lockstep.joined_late());
+        assert!(lockstep.unheard().is_empty());
     }
 }

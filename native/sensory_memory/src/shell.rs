@@ -9,6 +9,8 @@ use crate::envelope::{self, decode, map, Message};
 use crate::lockstep::{Inputs, Lockstep, Port};
 use crate::schemas::Registry;
 use crate::settings::{Pacing, Settings};
+pub use crate::trust::Clock;
+use crate::trust::{ClockWatch, Trust};
 use crate::wiring::{Module, Wiring};
 use rmpv::Value as Mp;
 use serde_json::Value;
@@ -125,38 +127,6 @@ pub fn monotonic() -> f64 {
     epoch().elapsed().as_secs_f64()
 }
 
-/// The last realtime clock message heard: its tick, pace, and when it arrived.
-#[derive(Clone, Copy, Debug)]
-pub struct Clock {
-    pub tick: i64,
-    pub rate: f64,
-    pub every: i64,
-    pub at: f64,
-}
-
-impl Default for Clock {
-    fn default() -> Self {
-        Clock { tick: -1, rate: 1.0, every: 1, at: 0.0 }
-    }
-}
-
-impl Clock {
-    /// The tick the clock's pace has reached by `wall`, never past its next message.
-    pub fn now(&self, wall: f64) -> i64 {
-        if self.tick < 0 {
-            return -1;
-        }
-        // min first, then int() toward zero: a huge rate is no overflow
-        let ahead = ((wall - self.at) * 1000.0 * self.rate).min(self.every as f64);
-        self.tick.saturating_add(0.max(ahead as i64))
-    }
-
-    /// When the clock's pace reaches `tick`.
-    pub fn wall_of(&self, tick: i64) -> f64 {
-        self.at + (tick - self.tick) as f64 / (1000.0 * self.rate)
-    }
-}
-
 #[derive(Default)]
 struct Counters {
     msgs_in: u64,
@@ -202,9 +172,22 @@ pub struct Shell {
     logged: HashSet<(String, String)>,
     seq: HashMap<String, i64>,
     routes: HashMap<String, Route>,
+    /// The trusted clock (realtime).
     clock: Clock,
+    clocks: ClockWatch,
+    trust: Trust,
+    alive_prefix: String,
+    /// The modules that consume from this one.
+    consumers: HashSet<String>,
+    /// Processes whose token went away after the barrier.
+    left: HashSet<String>,
+    /// The tick this module steps next (lockstep).
+    at: i64,
+    /// The largest promise accepted from any producer (lockstep).
+    max_through: i64,
     newest: i64,
     promised: i64,
+    promised_final: bool,
     last_tick: i64,
     next_health: f64,
     /// The start-up barrier has passed: nothing, health included, is published before.
@@ -241,6 +224,18 @@ impl Shell {
             );
         }
         let clock_key = settings.key(mind.clock(), "clock");
+        // rule 5: every key this module takes and the module that publishes on it
+        let mut owners: Vec<(String, String)> =
+            wiring.inputs.iter().map(|i| (settings.key(&i.module, &i.channel), i.module.clone())).collect();
+        owners.extend(wiring.producers().into_iter().map(|m| (settings.key(&m, "watermark"), m)));
+        owners.push((clock_key.clone(), mind.clock().to_string()));
+        let consumers: HashSet<String> = mind
+            .modules
+            .iter()
+            .filter(|m| m.inputs.iter().any(|i| i.module == NAME))
+            .map(|m| m.name.clone())
+            .collect();
+        let alive_prefix = format!("{}/alive/", settings.prefix());
         match settings.pacing {
             Pacing::Lockstep => {
                 for m in wiring.producers() {
@@ -268,8 +263,16 @@ impl Shell {
             seq: HashMap::new(),
             routes,
             clock: Clock::default(),
+            clocks: ClockWatch::new(),
+            trust: Trust::new(owners),
+            alive_prefix,
+            consumers,
+            left: HashSet::new(),
+            at: -1,
+            max_through: -1,
             newest: -1,
             promised: -2,
+            promised_final: false,
             last_tick: -1,
             next_health: 0.0,
             started: false,
@@ -344,13 +347,16 @@ impl Shell {
                 let key = sample.key_expr().as_str();
                 let module = key.rsplit('/').next().unwrap_or(key).to_string();
                 let mut set = alive.lock().unwrap();
-                if sample.kind() == SampleKind::Put {
+                // queued behind the data that came before it (rule 9 acts on it in order)
+                let sign = if sample.kind() == SampleKind::Put {
                     set.insert(module);
+                    b"+"
                 } else {
                     set.remove(&module);
-                }
+                    b"-"
+                };
                 drop(set);
-                inbox.wake();
+                inbox.put(key.to_string(), sign.to_vec());
             })
             .wait()?;
         self.alive_sub = Some(alive_sub);
@@ -397,6 +403,10 @@ impl Shell {
         self.counters.wait_s += monotonic() - start;
         let n = items.len();
         for (key, payload) in items {
+            if let Some(module) = key.strip_prefix(self.alive_prefix.as_str()) {
+                self.on_token(module, payload == b"+");
+                continue;
+            }
             self.counters.msgs_in += 1;
             self.accept(&key, &payload);
         }
@@ -404,6 +414,32 @@ impl Shell {
             self.publish_health();
         }
         n
+    }
+
+    /// A process went or came back (rule 9); in lockstep this module greets a returning
+    /// consumer with its promise again.
+    fn on_token(&mut self, module: &str, joined: bool) {
+        if !self.started || module == NAME {
+            return;
+        }
+        if !joined {
+            self.log.warning(&format!("{NAME}: {module} left the mind"));
+            self.left.insert(module.to_string());
+            self.trust.forget(module);
+            self.lockstep.forget(module);
+            if module == self.mind.clock() {
+                self.clocks.forget();
+                self.clock = Clock::default();
+            }
+            return;
+        }
+        if !self.left.remove(module) {
+            return; // present since the barrier: not a comeback
+        }
+        self.log.info(&format!("{NAME}: {module} is back"));
+        if self.settings.pacing == Pacing::Lockstep && self.consumers.contains(module) && self.promised >= -1 {
+            self.publish_promise(self.promised_final);
+        }
     }
 
     fn valid(&mut self, key: &str, payload: &[u8], schema: &str) -> Option<Message> {
@@ -428,6 +464,46 @@ impl Shell {
         Some(message)
     }
 
+    /// The message if it is valid (section 2.1) and trusted (rules 5-7); else counted, logged once, None.
+    fn trusted(&mut self, key: &str, payload: &[u8], schema: &str) -> Option<Message> {
+        let message = self.valid(key, payload, schema)?;
+        let reference = self.reference();
+        if let Some((kind, reason)) = self.trust.check(key, &message, Some(reference)) {
+            self.invalid(key, kind, &reason);
+            return None;
+        }
+        self.trust.accept(key, &message);
+        Some(message)
+    }
+
+    /// This module's own time, which no message may be stamped far past (rule 6).
+    fn reference(&self) -> i64 {
+        match self.settings.pacing {
+            Pacing::Lockstep => self.at.max(self.max_through),
+            Pacing::Realtime => self.clocks.reference(monotonic()),
+        }
+    }
+
+    /// Rule 8: follow a clock message only if the clock could have sent it (a newcomer: once confirmed).
+    fn hear_clock(&mut self, key: &str, message: Message) {
+        let mut verdict = self.trust.check(key, &message, None);
+        if verdict.is_none() {
+            let (kind, reason) = self.clocks.hear(&message, monotonic());
+            if kind == "pending" {
+                return;
+            }
+            if kind == "clock" {
+                verdict = Some((kind, reason));
+            }
+        }
+        if let Some((kind, reason)) = verdict {
+            return self.invalid(key, kind, &reason);
+        }
+        self.trust.accept(key, &message);
+        self.clock = self.clocks.trusted;
+        self.newest = self.newest.max(message.tick);
+    }
+
     fn accept(&mut self, key: &str, payload: &[u8]) {
         let route = match self.routes.get(key) {
             None => return self.invalid(key, "key", "not a key this module consumes"),
@@ -436,7 +512,13 @@ impl Shell {
             Some(Route::Clock) => (3, String::new(), String::new(), "clock".into()),
         };
         let (what, module, channel, schema) = route;
-        let Some(message) = self.valid(key, payload, &schema) else { return };
+        if what == 3 {
+            if let Some(message) = self.valid(key, payload, &schema) {
+                self.hear_clock(key, message);
+            }
+            return;
+        }
+        let Some(message) = self.trusted(key, payload, &schema) else { return };
         match what {
             1 => {
                 self.newest = self.newest.max(message.tick);
@@ -450,17 +532,10 @@ impl Shell {
                     _ => Vec::new(),
                 };
                 let final_ = body.get("final").and_then(|v| v.as_bool()).unwrap_or(false);
+                self.max_through = self.max_through.max(through);
                 self.lockstep.promise(&module, through, seqs, final_);
             }
-            _ => {
-                if message.tick > self.clock.tick {
-                    let body = &message.body;
-                    let rate = body.get("rate").and_then(|v| v.as_f64()).unwrap_or(1.0);
-                    let every = body.get("every").map(integer).unwrap_or(1);
-                    self.clock = Clock { tick: message.tick, rate, every, at: monotonic() };
-                    self.newest = self.newest.max(message.tick);
-                }
-            }
+            _ => {}
         }
     }
 
@@ -558,6 +633,12 @@ impl Shell {
             return;
         }
         self.promised = through.max(self.promised);
+        self.promised_final = self.promised_final || final_;
+        self.publish_promise(final_);
+    }
+
+    /// Publish the promise held (`promised`), with the seqs published so far.
+    fn publish_promise(&mut self, final_: bool) {
         let seqs: Vec<(String, Mp)> = self
             .wiring
             .publishes
@@ -575,7 +656,9 @@ impl Shell {
     fn run_lockstep(&mut self) {
         let mut tick = self.core.first_tick();
         self.promise(tick - 1, false);
+        tick = self.join_at(tick);
         while !self.stopping() {
+            self.at = tick;
             if self.settings.past_end(tick) {
                 self.promise(self.settings.ticks, true);
                 let done = format!("{}/done/{NAME}", self.settings.prefix());
@@ -595,6 +678,35 @@ impl Shell {
         }
     }
 
+    /// The tick to start at: `tick`, or (a process started again in a running mind) where its
+    /// producers are. Every producer's first watermark comes at once: at a mind's start it is the
+    /// producer's first promise, announcing nothing; to a process that joins late it is the
+    /// producer's latest promise, published again because this consumer's token came back.
+    fn join_at(&mut self, tick: i64) -> i64 {
+        let mut warn_at = monotonic() + STALL_WARN_S;
+        while !self.lockstep.unheard().is_empty() {
+            if self.stopping() {
+                return tick;
+            }
+            self.pump(0.1);
+            if monotonic() > warn_at {
+                let unheard = self.lockstep.unheard().join(", ");
+                self.log.info(&format!("{NAME}: waiting for the first promise of {unheard}"));
+                warn_at = monotonic() + STALL_WARN_S;
+            }
+        }
+        if self.stopping() || !self.lockstep.joined_late() {
+            return tick;
+        }
+        self.lockstep.adopt();
+        let mut start = tick.max(self.lockstep.resume_tick());
+        start += (self.core.params.phase - start).rem_euclid(self.core.params.period);
+        self.log.info(&format!("{NAME}: joining a running mind at tick {start}"));
+        self.at = start;
+        self.promise(start - 1, false);
+        start
+    }
+
     /// Pump until `tick` is ready; false if stopping first.
     fn wait_ready(&mut self, tick: i64) -> bool {
         let mut warn_at = monotonic() + STALL_WARN_S;
@@ -605,7 +717,14 @@ impl Shell {
             self.pump(0.1);
             if monotonic() > warn_at {
                 let waiting = self.lockstep.waiting(tick);
-                let waiting = if waiting.is_empty() { "nothing".to_string() } else { waiting.join(", ") };
+                let mut waiting = if waiting.is_empty() { "nothing".to_string() } else { waiting.join(", ") };
+                let gone: Vec<String> = {
+                    let alive = self.alive.lock().unwrap();
+                    self.lockstep.producers().into_iter().filter(|m| !alive.contains(m)).collect()
+                };
+                if !gone.is_empty() {
+                    waiting += &format!("; {} not running: start it again to go on, or stop the mind", gone.join(", "));
+                }
                 self.log.warning(&format!("{NAME}: tick {tick} still waiting for {waiting}"));
                 warn_at = monotonic() + STALL_WARN_S;
             }

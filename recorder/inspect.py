@@ -69,6 +69,7 @@ def summary(path: PathLike) -> dict[str, Any]:
         "gaps": sum(s.missing for s in stats.values()),
         "reordered": sum(s.reordered for s in stats.values()),
         "restarts": sum(s.restarts for s in stats.values()),
+        "unconfirmed": sum(s.unconfirmed for s in stats.values()),
         "undecodable": _count(meta, "undecodable"),
         "dropped": _count(meta, "dropped"),
     }
@@ -117,7 +118,8 @@ def format_summary(s: dict[str, Any]) -> str:
         left = [row[i].ljust(widths[i]) for i in range(2)]
         right = [row[i].rjust(widths[i]) for i in range(2, len(row))]
         lines.append("  ".join(left + right).rstrip())
-    extras = [f"{name} {totals[name]}" for name in ("reordered", "restarts", "undecodable", "dropped") if totals[name]]
+    named = ("reordered", "restarts", "unconfirmed", "undecodable", "dropped")
+    extras = [f"{name} {totals[name]}" for name in named if totals[name]]
     if extras:
         lines.append("also: " + ", ".join(extras))
     lines.append("metadata: " + (", ".join(s["metadata"]) or "none"))

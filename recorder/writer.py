@@ -270,6 +270,7 @@ class RecordingWriter:
             "channels": str(len(self._channels)),
             "reordered": str(sum(s.reordered for s in self.stats.values())),
             "restarts": str(sum(s.restarts for s in self.stats.values())),
+            "unconfirmed": str(sum(s.unconfirmed for s in self.stats.values())),
             "undecodable": str(sum(s.undecodable for s in self.stats.values())),
             "dropped": str(self.dropped),
         }
@@ -277,6 +278,7 @@ class RecordingWriter:
             counts[f"{key}.messages"] = str(s.messages)
             counts[f"{key}.reordered"] = str(s.reordered)
             counts[f"{key}.restarts"] = str(s.restarts)
+            counts[f"{key}.unconfirmed"] = str(s.unconfirmed)
             counts[f"{key}.undecodable"] = str(s.undecodable)
             counts[f"{key}.mismatched"] = str(s.mismatched)
             counts[f"{key}.first_tick"] = tick_text(s.first_tick)

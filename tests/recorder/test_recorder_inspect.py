@@ -39,7 +39,8 @@ def test_summary_counts_channels_ticks_and_gaps(mcap_path: Path) -> None:
         },
     ]
     assert s["totals"] == {
-        "messages": 5, "channels": 2, "gaps": 2, "reordered": 0, "restarts": 0, "undecodable": 1, "dropped": 0
+        "messages": 5, "channels": 2, "gaps": 2, "reordered": 0, "restarts": 0, "unconfirmed": 0,
+        "undecodable": 1, "dropped": 0,
     }
     assert (s["first_tick"], s["last_tick"], s["duration_ticks"]) == (100, 1000, 900)
     assert s["metadata"] == ["lida.counts", "lida.gaps", "lida.run"]
@@ -58,6 +59,17 @@ def test_a_publisher_started_again_counts_as_a_restart_not_a_reordering(mcap_pat
     assert s["totals"]["reordered"] == 1
     assert s["totals"]["gaps"] == 1
     assert "restarts 1" in format_summary(s)
+
+
+def test_one_stray_or_forged_seq_does_not_make_a_complete_recording_incomplete() -> None:
+    from recorder.stats import SEQ_JUMP, KeyStats
+
+    stats = KeyStats()
+    for seq in (0, 1, 2, 3, 0, 4, 5, 2**40, 6, 7, 8 + SEQ_JUMP + 1, 8 + SEQ_JUMP + 2, 0, 1, 2):
+        stats.observe(seq, 0)
+    # the 0 after 3 and the 2**40 were strays (the old run went on); the jump past SEQ_JUMP was a loss
+    # (the next followed it); the last 0 began a new incarnation
+    assert (stats.unconfirmed, stats.missing, stats.restarts, stats.reordered) == (2, SEQ_JUMP + 1, 1, 0)
 
 
 def test_a_clean_recording_is_complete(mcap_path: Path) -> None:

@@ -75,21 +75,21 @@ def test_sequence_field_and_publish_time_come_from_the_envelope(mcap_path: Path)
 
 def test_gaps_are_counted_per_key(mcap_path: Path) -> None:
     items = [(CLOCK, payload("clock", seq, seq)) for seq in (0, 1, 2, 5)]
-    items += [(HEALTH, payload("health", seq, seq)) for seq in (0, 1, 1, 0, 2)]  # a repeat; a restart at 0
+    items += [(HEALTH, payload("health", seq, seq)) for seq in (0, 1, 1, 0, 2)]  # a repeat; a stray 0
     writer = _write(mcap_path, items)
     assert writer.stats[CLOCK].missing == 2
-    assert writer.stats[HEALTH].missing == 1  # seq 1 of the second incarnation
+    assert writer.stats[HEALTH].missing == 0
     assert writer.stats[HEALTH].reordered == 1
-    assert writer.stats[HEALTH].restarts == 1
+    assert (writer.stats[HEALTH].restarts, writer.stats[HEALTH].unconfirmed) == (0, 1)  # 2 went on from the first run
     meta = metadata(mcap_path)
-    assert meta["lida.gaps"] == {CLOCK: "2", HEALTH: "1", "total": "3", "complete": "false"}
+    assert meta["lida.gaps"] == {CLOCK: "2", HEALTH: "0", "total": "2", "complete": "false"}
     counts = meta["lida.counts"]
     assert counts["messages"] == "9"
     assert counts[f"{CLOCK}.messages"] == "4"
     assert counts[f"{CLOCK}.first_tick"] == "0"
     assert counts[f"{CLOCK}.last_tick"] == "5"
     assert counts["reordered"] == "1"
-    assert counts["restarts"] == "1"
+    assert (counts["restarts"], counts["unconfirmed"]) == ("0", "1")
     assert meta["lida.run"] == {"agent": "a1"}
 
 

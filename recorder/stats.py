@@ -38,7 +38,7 @@ class KeyStats:
         go-back is counted as a reordering and never cancels a gap. Two cases wait for the
         next message on the key (PROTOCOL.md rules 7 and 9), so that one stray or forged
         message cannot make a complete recording look incomplete: a seq of 0 after others is
-        the publisher's next incarnation (`restarts`) if the next seq continues from it, and a
+        the publisher's next incarnation (`restarts`) if the next seq is 1, and a
         jump of more than SEQ_JUMP is a loss if the next seq follows it; otherwise the message
         was a stray, counted in `unconfirmed`, and the old count goes on.
         """
@@ -64,7 +64,7 @@ class KeyStats:
         """The message after a held one says whether it was real (a restart, a loss) or a stray."""
         old, self._held = self._held, None
         assert old is not None
-        if self._restart and seq < old:
+        if self._restart and seq == 1 < old:  # a process started again publishes 0, then 1
             self.restarts += 1
         elif not self._restart and self.next_seq <= seq <= self.next_seq + SEQ_JUMP:
             self.missing += self.next_seq - 1 - old

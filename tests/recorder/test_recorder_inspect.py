@@ -61,6 +61,15 @@ def test_a_publisher_started_again_counts_as_a_restart_not_a_reordering(mcap_pat
     assert "restarts 1" in format_summary(s)
 
 
+def test_forged_next_seqs_then_a_forged_0_are_strays_not_a_restart() -> None:
+    from recorder.stats import KeyStats
+
+    stats = KeyStats()
+    for seq in (*range(600), 600, 601, 0, 600, 601, 602):  # forged 600, 601 and 0, then the real 600...
+        stats.observe(seq, 0)
+    assert (stats.missing, stats.restarts, stats.unconfirmed, stats.reordered) == (0, 0, 1, 2)
+
+
 def test_one_stray_or_forged_seq_does_not_make_a_complete_recording_incomplete() -> None:
     from recorder.stats import SEQ_JUMP, KeyStats
 

@@ -247,16 +247,19 @@ def test_a_hostile_peer_cannot_hijack_a_realtime_mind(tmp_path):
     print(f"sms/motor: {pre[0]} in {pre[1]} ticks before the attack ({pre[2]:.4f}/tick), "
           f"{post[0]} in {post[1]} ticks after ({post[2]:.4f}/tick)")
 
-    # The recorder's accounting, which judges nothing: the forgeries are in its counts.
+    # The recorder records the forgeries too; its accounting takes no stray seq for a loss or a restart.
     meta = metadata(recording)
     inspect = subprocess.run([str(lida), "inspect", str(recording)], cwd=ROOT, capture_output=True, text=True)
     print(inspect.stdout)
     gaps, counts = meta.get("lida.gaps", {}), meta.get("lida.counts", {})
     print("lida.gaps (keys with gaps):", json.dumps({k: v for k, v in gaps.items() if v not in ("0", "")}))
     attacked = {s.key for s in peer.sent}
-    shown = {k: v for k, v in counts.items() if "." not in k or (k.rsplit(".", 1)[0] in attacked
-                                                                 and k.rsplit(".", 1)[1] in ("reordered", "restarts"))}
-    print("lida.counts (totals, and the attacked keys' reorderings and restarts):", json.dumps(shown))
+    def attacked_count(name: str) -> bool:
+        key, _, what = name.rpartition(".")
+        return key in attacked and what in ("reordered", "unconfirmed")
+
+    shown = {k: v for k, v in counts.items() if "." not in k or attacked_count(k)}
+    print("lida.counts (totals, and the attacked keys' reorderings and unconfirmed):", json.dumps(shown))
     logged = _logged_kinds(output)
     for module in mind.names:
         print(f"  {module} logged: {sorted(logged.get(module, set()))}")
@@ -276,6 +279,8 @@ def test_a_hostile_peer_cannot_hijack_a_realtime_mind(tmp_path):
     assert pre[1] > 400 and post[1] > 3000, f"too short a span to compare rates: {pre}, {post}"
     assert 0.5 * pre[2] <= post[2] <= 1.5 * pre[2], f"sms/motor rate before {pre}, after {post}"
     assert copies, "no copies were sent"
+    assert gaps.get("complete") == "true", f"the forgeries made the recording look incomplete: {gaps}"
+    assert counts.get("restarts") == "0", f"a forged seq 0 passed for a restart: {counts.get('restarts')}"
 
     # (4) Every module alive to the end: stepping long after the attack, stopped by the run's end with rc 0.
     for module, health in last_health.items():

@@ -117,7 +117,8 @@ def _first_from(mind: Mind, module: str, since: float, channel: str = "") -> tup
     def found() -> list[tuple[float, Message]]:
         return [(at, m) for at, m in mind.listener.since(since) if m.src == module and m.key.endswith(channel)]
 
-    mind.wait(lambda: bool(found()), 30, f"{module}'s first {channel or 'message'}")
+    if not mind.listener.wait_for(lambda: bool(found()), 30):
+        raise AssertionError(f"no {channel or 'message'} from {module} in 30 s; its log:\n{mind.log(module)[-3000:]}")
     return found()[0]
 
 

@@ -9,9 +9,11 @@ when one dies); a Listener stands in for the recorder so every message's arrival
 
 from __future__ import annotations
 
+import re
 import signal
 import sqlite3
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -42,17 +44,32 @@ class Mind:
         self.commands = {n: c for n, c in _procfile().items() if n != "recorder"}
         self.procs: dict[str, subprocess.Popen] = {}
         self.starts: dict[str, int] = {}
+        self.lines: dict[tuple[str, int], list[tuple[float, str]]] = {}
         settings = from_env(self.env)
         self.listener = Listener(settings, wiring(settings.mind_path()).processes)
 
     def start(self, name: str) -> float:
         """Start `name` as its Procfile line does; the monotonic time it was started."""
         self.starts[name] = self.starts.get(name, 0) + 1
-        log = open(self.folder / f"{name}.{self.starts[name]}.log", "wb")  # noqa: SIM115 - closed with the process
         at = time.monotonic()
-        self.procs[name] = subprocess.Popen(["bash", "-c", self.commands[name]], cwd=ROOT, env=self.env,
-                                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(["bash", "-c", self.commands[name]], cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        self.procs[name] = proc
+        lines = self.lines[(name, self.starts[name])] = []
+        threading.Thread(target=_keep, args=(proc, lines, self.folder / f"{name}.{self.starts[name]}.log"),
+                         daemon=True).start()
         return at
+
+    def said(self, name: str, text: str, timeout: float = 30.0) -> tuple[float, str]:
+        """(monotonic time, line) of the first line of `name`'s latest process containing `text`."""
+        lines = self.lines[(name, self.starts[name])]
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            found = [(at, line) for at, line in list(lines) if text in line]
+            if found:
+                return found[0]
+            time.sleep(0.02)
+        raise AssertionError(f"{name} did not say {text!r} in {timeout} s; its log:\n{self.log(name)[-3000:]}")
 
     def kill(self, name: str) -> None:
         proc = self.procs[name]
@@ -100,6 +117,16 @@ class Mind:
         assert self.listener.wait_for(predicate, timeout), f"timed out waiting for {what}"
 
 
+def _keep(proc: subprocess.Popen, lines: list[tuple[float, str]], log: Path) -> None:
+    """Copy a process's output to its log, keeping each line with the monotonic time it came."""
+    with open(log, "w") as out:
+        for raw in proc.stdout:
+            line = raw.decode(errors="replace")
+            lines.append((time.monotonic(), line))
+            out.write(line)
+            out.flush()
+
+
 def _memory(store: Path) -> tuple[str, set[tuple]]:
     """The SMS's long-term memory: its integrity check and every row of every table."""
     db = sqlite3.connect(f"file:{store / 'sms.sqlite'}?mode=ro", uri=True, timeout=30)
@@ -136,9 +163,12 @@ def test_a_killed_module_started_again_rejoins_a_realtime_mind_at_the_current_ti
             memory_before = _memory(mind.folder / "store") if victim == "sms" else None
             tick_at_start = mind.clock_tick()
             started = mind.start(victim)
+            joined_at, line = mind.said(victim, "joining a running mind at tick")
+            joined_tick = int(re.search(r"at tick (\d+)", line).group(1))
             arrived, first = _first_from(mind, victim, started)
-            figures.append((victim, arrived - started, tick_at_start, first.tick, first.key, first.seq))
-            assert first.tick >= tick_at_start, f"{victim} began at tick {first.tick}, the mind was at {tick_at_start}"
+            figures.append((victim, joined_at - started, tick_at_start, joined_tick, arrived - started, first.key))
+            assert joined_tick >= tick_at_start, f"{victim} joined at {joined_tick}, the mind was at {tick_at_start}"
+            assert first.tick >= tick_at_start and first.seq == 0, first
             assert "Traceback" not in mind.log(victim)
             # it goes on stepping with the mind: its health counts nothing invalid
             _, health = _first_from(mind, victim, arrived, "/health")
@@ -155,9 +185,9 @@ def test_a_killed_module_started_again_rejoins_a_realtime_mind_at_the_current_ti
         codes = mind.stop()
     finally:
         mind.close()
-    print("\nvictim      rejoin_s  mind_tick  first_tick  first_key                 seq")
-    for victim, seconds, at, first_tick, key, seq in figures:
-        print(f"{victim:<11} {seconds:8.3f}  {at:9d}  {first_tick:10d}  {key.split('/', 2)[2]:<24}  {seq}")
+    print("\nvictim      joined_s  mind_tick_at_start  joined_at_tick  first_message_s  first_message")
+    for victim, seconds, at, tick, first_s, key in figures:
+        print(f"{victim:<11} {seconds:8.3f}  {at:18d}  {tick:14d}  {first_s:15.3f}  {key.split('/', 2)[2]}")
     assert set(codes.values()) == {0}, codes
     for victim, seconds, *_ in figures:
         assert seconds < 5.0, f"{victim} took {seconds:.2f} s to rejoin"

@@ -69,6 +69,7 @@ def run_pacing(plan: Plan, command: list[str], pacing: str, ticks: int, folder: 
     outcome.figures["token after"] = f"{run.token_after_s:.2f} s"
     outcome.figures["played in"] = f"{run.ended_at - run.played_at:.1f} s"
     outcome.figures["bad inputs sent"] = len(run.invalid_sent)
+    outcome.figures["hostile sent"] = ", ".join(run.hostile_sent) or "none"
     if not outcome.ok:
         outcome.figures["log"] = str(run.log)
     return outcome

@@ -15,6 +15,7 @@ from typing import Any
 from recorder.replay import Recording, _diff, replay_recording
 from services.runtime.envelope import DecodeError, Message, decode
 from services.runtime.schemas import registry
+from services.runtime.trust import HORIZON
 
 from .plan import Plan
 from .session import Run
@@ -126,9 +127,14 @@ def _health(run: Run, heard: Heard) -> list[str]:
     body = healths[-1][1].body
     if body["pacing"] != run.pacing:
         failures.append(f"health says pacing {body['pacing']!r} in a {run.pacing} run")
-    if body["invalid"] != len(run.invalid_sent):
-        failures.append(f"health counts {body['invalid']} invalid messages; it was sent {len(run.invalid_sent)} "
-                        f"({', '.join(run.invalid_sent)})")
+    expected = len(run.invalid_sent) + len(run.hostile_sent)
+    if body["invalid"] != expected:
+        hostile = ""
+        if run.hostile_sent:
+            hostile = (f" and {len(run.hostile_sent)} schema-valid ones the trust rules drop (PROTOCOL.md 2.3; "
+                       f"kinds {', '.join(run.hostile_sent)})")
+        failures.append(f"health counts {body['invalid']} invalid messages; it was sent {expected}: "
+                        f"{len(run.invalid_sent)} bad inputs ({', '.join(run.invalid_sent)}){hostile}")
     if body["msgs_in"] != run.sent:
         failures.append(f"health counts msgs_in {body['msgs_in']}; it was sent {run.sent} on the keys it subscribes")
     if body["dropped"]:
@@ -180,6 +186,7 @@ def realtime(plan: Plan, run: Run, heard: Heard) -> tuple[list[str], dict[str, A
         schedule = f"period {plan.period}, phase {plan.phase}"
         failures.append(f"{off[0].key} at tick {off[0].tick}: not a step tick ({schedule})")
     failures += _manifests_name_what_was_sent(run, heard)
+    failures += _within_the_clock(plan, run, heard)
     healths = [m.body for _, m in heard.by_channel.get("health", [])]
     figures = {
         "steps": healths[-1]["steps"] if healths else 0,
@@ -191,6 +198,19 @@ def realtime(plan: Plan, run: Run, heard: Heard) -> tuple[list[str], dict[str, A
     if plan.mind[plan.module].core and not failures:
         failures += _reproduced(plan, run, heard, figures)
     return failures, figures
+
+
+def _within_the_clock(plan: Plan, run: Run, heard: Heard) -> list[str]:
+    """Realtime, the harness keeping time: nothing stamped past its clock + HORIZON (a forged clock was followed)."""
+    if plan.is_clock or run.clock_tick < 0:
+        return []
+    limit = run.clock_tick + HORIZON
+    for channel, messages in sorted(heard.by_channel.items()):
+        for _, message in messages:
+            if message.tick > limit:
+                return [f"{channel} seq {message.seq} stamped tick {message.tick}, past the clock's last tick "
+                        f"{run.clock_tick} + {HORIZON}: it followed a clock the trust rules drop (PROTOCOL.md 2.3)"]
+    return []
 
 
 def _manifests_name_what_was_sent(run: Run, heard: Heard) -> list[str]:

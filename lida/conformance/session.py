@@ -15,12 +15,12 @@ import os
 import signal
 import subprocess
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import msgpack
 
-from services.runtime.envelope import Message
+from services.runtime.envelope import Message, encode
 from services.runtime.paths import ROOT
 
 from .plan import Plan
@@ -33,6 +33,8 @@ BARRIER_GRACE_S = 1.5  # after its token, watch this long for a candidate that d
 STALL_S = 15.0
 HEALTH_WAIT_S = 3.5
 EXIT_TIMEOUT_S = 10.0
+FAR_TICK = 2**40  # a forged stamp, far past any receiver's time plus HORIZON (PROTOCOL.md rules 6 and 8)
+FAR_SEQ = 10**9  # a forged seq jump, far past SEQ_JUMP
 
 
 @dataclass
@@ -43,6 +45,8 @@ class Run:
     ticks: int
     sent: int = 0  # messages published on keys the candidate subscribes to
     invalid_sent: list[str] = field(default_factory=list)  # the kinds of bad input it was fed
+    hostile_sent: list[str] = field(default_factory=list)  # the kinds (section 2.3) of the hostile ones
+    clock_tick: int = -1  # the last clock tick the harness published (realtime, the candidate not the clock)
     inputs: list[Message] = field(default_factory=list)  # the data messages it was fed
     barrier_at: float = 0.0
     token_after_s: float = -1.0
@@ -99,6 +103,25 @@ def invalid_inputs(plan: Plan) -> list[tuple[str, str, bytes]]:
     return bad
 
 
+def hostile_key(plan: Plan) -> str | None:
+    """The key the hostile inputs go to: the candidate's first consumed data key (as for the bad inputs)."""
+    first = next((e for e in plan.inputs if not e.key.endswith("/watermark")), None)
+    return first.key if first is not None else None
+
+
+def hostile_inputs(plan: Plan, last: Message) -> list[tuple[str, bytes]]:
+    """(kind, payload): schema-valid messages on `last`'s key that rules 5-7 must drop, `last` being the
+    latest real message released there: its copy (a repeated seq), another module's src, a forged far
+    tick with a forged seq jump (the tick rule comes first; a dropped message moves no seq)."""
+    owner = last.src
+    other = next(m for m in [*plan.mind.names, "recorder"] if m not in (owner, plan.module))
+    return [
+        ("seq", encode(last)),
+        ("src", encode(replace(last, src=other))),
+        ("tick", encode(replace(last, seq=last.seq + 1 + FAR_SEQ, tick=FAR_TICK))),
+    ]
+
+
 def _with_nan(body: object) -> object | None:
     """The body with its first float made NaN (None if it has no float)."""
     if isinstance(body, float):
@@ -126,6 +149,8 @@ class Session:
         self.env = _env(plan, pacing, ticks, port_base, folder)
         self.wire = Wire(plan, port_base)
         self.proc: subprocess.Popen | None = None
+        self.hostile_key = hostile_key(plan)
+        self._hostile_done = False
 
     # ----- the whole run ------------------------------------------------------------
     def execute(self) -> Run:
@@ -182,6 +207,23 @@ class Session:
         self.run.sent += 1
         if message is not None and not key.endswith("/watermark"):
             self.run.inputs.append(message)
+            if key == self.hostile_key and not self._hostile_done:
+                self._feed_hostile(key, message)
+
+    def _feed_hostile(self, key: str, last: Message) -> None:
+        """Right after the first real message on the hostile key: messages the trust rules must drop."""
+        if self.run.pacing == "realtime" and not self.plan.is_clock and self.run.clock_tick < 0:
+            return  # not before the candidate has a clock to judge them by (the next message will do)
+        self._hostile_done = True
+        for kind, payload in hostile_inputs(self.plan, last):
+            self.wire.put(key, payload)
+            self.run.sent += 1
+            self.run.hostile_sent.append(kind)
+        if self.run.pacing == "realtime" and not self.plan.is_clock:
+            # a clock stamped far ahead (rule 8), with the seq the next real one will have
+            self.wire.forge(self.plan.mind.clock, "clock", FAR_TICK, {"rate": 1.0, "every": CLOCK_EVERY})
+            self.run.sent += 1
+            self.run.hostile_sent.append("clock")
 
     # ----- lockstep -------------------------------------------------------------------
     def _play_lockstep(self) -> None:
@@ -225,6 +267,7 @@ class Session:
             while clock_tick <= min(now, ticks):
                 self.wire.publish(self.plan.mind.clock, "clock", clock_tick, {"rate": 1.0, "every": CLOCK_EVERY})
                 self.run.sent += 1
+                self.run.clock_tick = clock_tick
                 clock_tick += CLOCK_EVERY
             while index < len(events) and events[index].message.tick <= now:
                 self._release(events[index].key, events[index].payload, events[index].message)

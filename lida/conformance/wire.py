@@ -141,6 +141,14 @@ class Wire:
         self.put(key, encode(message))
         return message
 
+    def forge(self, module: str, channel: str, tick: int, body: dict[str, Any]) -> Message:
+        """Publish a body as `module` would, with the seq its next real message will have (a hostile one)."""
+        key = self.plan.key(module, channel)
+        schema = registry()[self.plan.mind.schema_of(module, channel)]
+        message = Message(schema.name, schema.version, module, self._seqs.get(key, -1) + 1, tick, body, key)
+        self.put(key, encode(message))
+        return message
+
     def close(self) -> None:
         """Undeclare everything and close the session."""
         for entity in [*self._tokens, *self._entities, *self._publishers.values()]:

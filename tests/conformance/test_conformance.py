@@ -28,6 +28,7 @@ BROKEN = {
     "late-output": "features[0]: tick 2 seq 0, recorded tick 1 seq 0",
     "crash-on-bad-input": "before it was sent SIGTERM",
     "no-barrier": "published before the start-up barrier opened",
+    "trusting": "health counts 8 invalid messages; it was sent 11: 8 bad inputs",
 }
 
 
@@ -46,7 +47,16 @@ def test_a_crash_shows_the_candidates_last_words(grip_reference, tmp_path):
     assert done.returncode == 1
     assert "RuntimeError: cannot handle decode on lida/a1/sim/sensors" in done.stdout
     # It dies on the first bad input, before or just after its first health: either way that is said.
-    assert "no health message" in done.stdout or "health counts 0 invalid messages; it was sent 8" in done.stdout
+    assert "no health message" in done.stdout or "health counts 0 invalid messages; it was sent" in done.stdout
+
+
+def test_a_candidate_that_trusts_everything_fails_in_realtime_too(grip_reference, tmp_path):
+    """It follows the forged clock as well: 8 bad inputs counted, of 12 invalid messages."""
+    done = conformance("sensory_memory", grip_reference, tmp_path, sys.executable, "-m",
+                       "tests.support.broken_module", "sensory_memory", "trusting", pacing="realtime")
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "health counts 8 invalid messages; it was sent 12: 8 bad inputs" in done.stdout, done.stdout
+    assert "kinds seq, src, tick, clock" in done.stdout
 
 
 def test_a_program_that_never_joins_is_named(grip_reference, tmp_path):

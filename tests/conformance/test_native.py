@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -75,3 +76,35 @@ def test_the_core_bench_of_its_readme_runs(built):
                           capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stderr[-3000:]
     assert "per frame" in done.stdout + done.stderr
+
+
+def test_in_lockstep_it_greets_a_returning_consumer_and_rejoins_itself(built, tmp_path):
+    """PROTOCOL.md rule 9 and section 3.7 in Rust: when the SMS (its consumer) is killed and started again,
+    sensory memory publishes its promise again so the new SMS can join; killed and started again itself,
+    it waits for its producer's promise, adopts what it announced and resumes where the mind is."""
+    from tests.e2e.test_rejoin import START_TIMEOUT_S, Mind
+
+    mind = Mind(tmp_path, LIDA_PACING="lockstep", LIDA_TICKS="0")
+    entries = [line.partition(":") for line in (ROOT / "Procfile.rust").read_text().splitlines() if line.strip()]
+    mind.commands = {n.strip(): c.strip() for n, _, c in entries if n.strip() != "recorder"}
+    try:
+        for name in mind.commands:
+            mind.start(name)
+        mind.wait(lambda: mind.through() >= 1500, START_TIMEOUT_S, "the lockstep mind to reach tick 1500")
+        for victim in ("sms", "sensory_memory"):
+            mind.kill(victim)
+            time.sleep(1.0)
+            stalled = mind.through()
+            mind.start(victim)
+            mind.wait(lambda: mind.through() >= stalled + 1000, 60,  # noqa: B023
+                      f"lockstep to go on with {victim} back")
+            assert "joining a running mind at tick" in mind.log(victim), mind.log(victim)[-2000:]
+        native = mind.log("sensory_memory", 1)
+        assert "sms left the mind" in native and "sms is back" in native, native[-2000:]
+        for module in ("perception", "sms"):
+            last = mind.last(f"/{module}/health")
+            assert last is not None and last.body["invalid"] == 0, (module, last and last.body)
+        codes = mind.stop()
+    finally:
+        mind.close()
+    assert set(codes.values()) == {0}, codes

@@ -8,10 +8,13 @@ runs MODULE's Python core in the standard shell, altered by FAULT (see FAULTS).
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
 from services.runtime import service
+from services.runtime.envelope import Message
 from services.runtime.shell import Shell
+from services.runtime.trust import clock_of
 from services.runtime.wiring import wiring
 
 FAULTS = {
@@ -20,6 +23,7 @@ FAULTS = {
     "late-output": "data outputs are stamped one tick late",
     "crash-on-bad-input": "the first invalid message kills the process",
     "no-barrier": "publishes a health message before the start-up barrier",
+    "trusting": "trusts every schema-valid message (no rules 5-8: any src, seq and tick; any later clock)",
 }
 
 
@@ -50,6 +54,18 @@ class BrokenShell(Shell):
         if self.fault == "crash-on-bad-input":
             raise RuntimeError(f"cannot handle {kind} on {key}: {reason}")
         super()._invalid(key, kind, reason)
+
+    def _trusted(self, key: str, payload: bytes, schema: str) -> Message | None:
+        if self.fault == "trusting":
+            return self._valid(key, payload, schema)
+        return super()._trusted(key, payload, schema)
+
+    def _hear_clock(self, key: str, message: Message) -> None:
+        if self.fault != "trusting":
+            super()._hear_clock(key, message)
+        elif message.tick > self._clock.tick:  # follows any clock that is further on
+            self._clock = clock_of(message, time.monotonic())
+            self._newest = max(self._newest, message.tick)
 
     def _wait_for_mind(self) -> None:
         if self.fault == "no-barrier":

@@ -98,8 +98,8 @@ def test_in_lockstep_it_greets_a_returning_consumer_and_rejoins_itself(built, tm
             mind.start(victim)
             mind.wait(lambda: mind.through() >= stalled + 1000, 60,  # noqa: B023
                       f"lockstep to go on with {victim} back")
-            assert "joining a running mind at tick" in mind.log(victim), mind.log(victim)[-2000:]
-        native = mind.log("sensory_memory", 1)
+            mind.said(victim, "joining a running mind at tick")
+        native = "".join(line for _, line in mind.lines[("sensory_memory", 1)])
         assert "sms left the mind" in native and "sms is back" in native, native[-2000:]
         for module in ("perception", "sms"):
             last = mind.last(f"/{module}/health")

@@ -82,11 +82,9 @@ def test_in_lockstep_it_greets_a_returning_consumer_and_rejoins_itself(built, tm
     """PROTOCOL.md rule 9 and section 3.7 in Rust: when the SMS (its consumer) is killed and started again,
     sensory memory publishes its promise again so the new SMS can join; killed and started again itself,
     it waits for its producer's promise, adopts what it announced and resumes where the mind is."""
-    from tests.e2e.test_rejoin import START_TIMEOUT_S, Mind
+    from tests.support.mind import START_TIMEOUT_S, Mind
 
-    mind = Mind(tmp_path, LIDA_PACING="lockstep", LIDA_TICKS="0")
-    entries = [line.partition(":") for line in (ROOT / "Procfile.rust").read_text().splitlines() if line.strip()]
-    mind.commands = {n.strip(): c.strip() for n, _, c in entries if n.strip() != "recorder"}
+    mind = Mind(tmp_path, "Procfile.rust", LIDA_PACING="lockstep", LIDA_TICKS="0")
     try:
         for name in mind.commands:
             mind.start(name)

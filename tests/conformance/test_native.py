@@ -86,8 +86,7 @@ def test_in_lockstep_it_greets_a_returning_consumer_and_rejoins_itself(built, tm
 
     mind = Mind(tmp_path, "Procfile.rust", LIDA_PACING="lockstep", LIDA_TICKS="0")
     try:
-        for name in mind.commands:
-            mind.start(name)
+        mind.start_all()
         mind.wait(lambda: mind.through() >= 1500, START_TIMEOUT_S, "the lockstep mind to reach tick 1500")
         for victim in ("sms", "sensory_memory"):
             mind.kill(victim)

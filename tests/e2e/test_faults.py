@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from recorder.reader import metadata, read
-from tests.support.procs import ROOT, free_port_base, mind_env
+from tests.support.procs import ROOT, env_of, free_port_base, messages_so_far, mind_env
 
 pytestmark = pytest.mark.e2e
 
@@ -31,9 +31,9 @@ def test_a_killed_module_stops_the_set_and_the_recording_is_finished(tmp_path):
                               start_new_session=True)
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and _messages_so_far(recording) <= 150:  # the mind is well under way
+        while time.monotonic() < deadline and messages_so_far(recording) <= 150:  # the mind is well under way
             time.sleep(0.5)
-        victims = [p for p in _pids_of("services.sms.main") if _env_of(p).get("LIDA_AGENT") == "faults"]
+        victims = [p for p in _pids_of("services.sms.main") if env_of(p).get("LIDA_AGENT") == "faults"]
         assert victims, "the sms process was not found"
         os.kill(victims[0], signal.SIGKILL)
         output, _ = honcho.communicate(timeout=30)
@@ -41,7 +41,7 @@ def test_a_killed_module_stops_the_set_and_the_recording_is_finished(tmp_path):
         if honcho.poll() is None:
             os.killpg(honcho.pid, signal.SIGKILL)
         for pid in _pids_of("-m (sim|services|recorder)"):
-            if _env_of(pid).get("LIDA_AGENT") == "faults":
+            if env_of(pid).get("LIDA_AGENT") == "faults":
                 os.kill(pid, signal.SIGKILL)
     text = output.decode(errors="replace")
     assert "sms.1 stopped (rc=-9)" in text, text[-2000:]
@@ -50,20 +50,3 @@ def test_a_killed_module_stops_the_set_and_the_recording_is_finished(tmp_path):
     assert "lida.gaps" in meta and "lida.counts" in meta
     assert sum(1 for _ in read(recording)) > 100
 
-
-def _messages_so_far(recording: Path) -> int:
-    """Messages in a recording still being written (its header alone, the schemas, is tens of kB)."""
-    if not recording.exists():
-        return 0
-    try:
-        return sum(1 for _ in read(recording, tolerate_truncation=True))
-    except Exception:  # caught mid-write: count again on the next poll
-        return 0
-
-
-def _env_of(pid: int) -> dict[str, str]:
-    try:
-        raw = Path(f"/proc/{pid}/environ").read_bytes()
-    except OSError:
-        return {}
-    return dict(item.split("=", 1) for item in raw.decode(errors="replace").split("\0") if "=" in item)

@@ -28,7 +28,7 @@ import pytest
 from recorder.reader import Recorded, metadata, read
 from services.runtime.wiring import Wiring, wiring
 from tests.support.hostile import HostilePeer, emptied, nan_in
-from tests.support.procs import ROOT, free_port_base, mind_env
+from tests.support.procs import ROOT, env_of, free_port_base, messages_so_far, mind_env
 
 pytestmark = pytest.mark.e2e
 
@@ -47,21 +47,6 @@ def _pids_of(pattern: str) -> list[int]:
     return [int(p) for p in out.split()]
 
 
-def _env_of(pid: int) -> dict[str, str]:
-    try:
-        raw = Path(f"/proc/{pid}/environ").read_bytes()
-    except OSError:
-        return {}
-    return dict(item.split("=", 1) for item in raw.decode(errors="replace").split("\0") if "=" in item)
-
-
-def _messages_so_far(recording: Path) -> int:
-    if not recording.exists():
-        return 0
-    try:
-        return sum(1 for _ in read(recording, tolerate_truncation=True))
-    except Exception:  # caught mid-write: count again on the next poll
-        return 0
 
 
 def _attack(peer: HostilePeer, prefix: str, clock_key: str) -> None:
@@ -153,7 +138,7 @@ def test_a_hostile_peer_cannot_hijack_a_realtime_mind(tmp_path):
     before: dict[str, int] = {}
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and _messages_so_far(recording) <= 150 and honcho.poll() is None:
+        while time.monotonic() < deadline and messages_so_far(recording) <= 150 and honcho.poll() is None:
             time.sleep(0.5)  # the mind is under way
         assert honcho.poll() is None, log.read_text()[-3000:]
         peer = HostilePeer(prefix, [base + i for i in range(len(mind.processes))])
@@ -182,7 +167,7 @@ def test_a_hostile_peer_cannot_hijack_a_realtime_mind(tmp_path):
         if honcho.poll() is None:
             os.killpg(honcho.pid, signal.SIGKILL)
         for pid in _pids_of("-m (sim|services|recorder)"):
-            if _env_of(pid).get("LIDA_AGENT") == agent:
+            if env_of(pid).get("LIDA_AGENT") == agent:
                 os.kill(pid, signal.SIGKILL)
         if peer is not None:
             peer.close()

@@ -48,8 +48,7 @@ def test_a_killed_module_started_again_rejoins_a_realtime_mind_at_the_current_ti
     mind = Mind(tmp_path, LIDA_PACING="realtime", LIDA_TICKS="0")
     figures = []
     try:
-        for name in mind.commands:
-            mind.start(name)
+        mind.start_all()
         mind.wait(lambda: mind.clock_tick() >= 3000, START_TIMEOUT_S, "the realtime mind to reach tick 3000")
         for victim in ("procedural", "sms"):
             mind.kill(victim)
@@ -91,8 +90,7 @@ def test_a_killed_module_started_again_rejoins_a_realtime_mind_at_the_current_ti
 def test_lockstep_waits_for_a_killed_module_says_for_whom_and_goes_on_when_it_is_back(tmp_path):
     mind = Mind(tmp_path, LIDA_PACING="lockstep", LIDA_TICKS="0")
     try:
-        for name in mind.commands:
-            mind.start(name)
+        mind.start_all()
         mind.wait(lambda: mind.through() >= 1500, START_TIMEOUT_S, "the lockstep mind to reach tick 1500")
         mind.kill("procedural")
         time.sleep(1.0)

@@ -37,7 +37,7 @@ import zenoh
 from recorder.reader import finished, metadata, read
 from services.runtime.envelope import Message, decode, encode
 from services.runtime.zenoh_session import free_port_base
-from tests.support.procs import ROOT
+from tests.support.procs import ROOT, stop_gently
 
 pytestmark = pytest.mark.e2e
 
@@ -100,15 +100,6 @@ def _start(args: list[str], log: Path, **run: str) -> subprocess.Popen:
         args, cwd=ROOT, env=_env(**run), stdout=out, stderr=subprocess.STDOUT, text=True, start_new_session=True
     )
 
-
-def _stop(proc: subprocess.Popen) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-    try:
-        return proc.wait(30)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        return proc.wait(10)
 
 
 def _routing(log: Path, proc: subprocess.Popen, timeout: float = 60.0) -> bool:
@@ -287,7 +278,7 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
             replies = control.liveliness().get(f"lida/{AGENT}/alive/*", timeout=5)
             tokens = sorted({str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok})
         observer.close()
-        codes = {name: _stop(procs[name]) for name in ("world", "mind", "router-b", "router-a")}
+        codes = {name: stop_gently(procs[name]) for name in ("world", "mind", "router-b", "router-a")}
     finally:
         for session in (observer, control):
             if session is not None:

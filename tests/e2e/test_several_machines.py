@@ -23,7 +23,7 @@ import pytest
 
 from recorder.reader import finished, read
 from tests.e2e.conftest import run_mind
-from tests.support.procs import ROOT
+from tests.support.procs import ROOT, stop_gently
 
 pytestmark = pytest.mark.e2e
 
@@ -100,15 +100,6 @@ def _start(host: str, args: list[str], log: Path) -> subprocess.Popen:
                             stderr=subprocess.STDOUT, text=True)
 
 
-def _stop(proc: subprocess.Popen) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-    try:
-        return proc.wait(30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        return proc.wait(10)
-
 
 def run_deployed(hosts: Hosts, folder: Path, pacing: str, ticks: int) -> Path:
     """The recipe of deploy/README.md, the address of host A edited into a copy of mind-host.json5."""
@@ -133,7 +124,7 @@ def run_deployed(hosts: Hosts, folder: Path, pacing: str, ticks: int) -> Path:
             world_rc = world.wait(TIMEOUT_S)
         except subprocess.TimeoutExpired:
             world_rc = None
-        codes = {name: _stop(procs[name]) for name in ("world", "mind", "router-b", "router-a")}
+        codes = {name: stop_gently(procs[name]) for name in ("world", "mind", "router-b", "router-a")}
     finally:
         for proc in procs.values():
             if proc.poll() is None:

@@ -64,6 +64,11 @@ class Mind:
             time.sleep(0.02)
         raise AssertionError(f"{name} did not say {text!r} in {timeout} s; its log:\n{self.log(name)[-3000:]}")
 
+    def start_all(self) -> None:
+        """Start every process of the mind, in the Procfile's order."""
+        for name in self.commands:
+            self.start(name)
+
     def kill(self, name: str) -> None:
         proc = self.procs[name]
         proc.send_signal(signal.SIGKILL)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -42,3 +43,37 @@ def stop_all(procs: list[subprocess.Popen], timeout: float = 8.0) -> list[int]:
             p.kill()
             codes.append(p.wait())
     return codes
+
+
+def stop_gently(proc: subprocess.Popen, timeout: float = 30.0) -> int:
+    """SIGTERM one process (if still running) and its exit code; its process group is SIGKILLed after `timeout`."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    try:
+        return proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.kill()
+        return proc.wait(10)
+
+
+def env_of(pid: int) -> dict[str, str]:
+    """A running process's environment ({} if it is gone): tells one test's mind from another's."""
+    try:
+        raw = Path(f"/proc/{pid}/environ").read_bytes()
+    except OSError:
+        return {}
+    return dict(item.split("=", 1) for item in raw.decode(errors="replace").split("\0") if "=" in item)
+
+
+def messages_so_far(recording: Path) -> int:
+    """Messages in a recording still being written (its header alone, the schemas, is tens of kB)."""
+    from recorder.reader import read  # noqa: PLC0415 - only the tests that watch a recording need it
+
+    if not recording.exists():
+        return 0
+    try:
+        return sum(1 for _ in read(recording, tolerate_truncation=True))
+    except Exception:  # caught mid-write: count again on the next poll
+        return 0

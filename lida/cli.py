@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from pathlib import Path
@@ -148,8 +149,13 @@ def _export(args: argparse.Namespace) -> int:
     if args.csv:
         to_csv(Path(args.file), Path(args.csv))
         print(f"wrote {args.csv}/")
-    if not (args.json or args.csv):
-        print("lida export: say --json OUT.mcap and/or --csv FOLDER", file=sys.stderr)
+    if args.foxglove:
+        from recorder.foxglove import to_foxglove
+
+        to_foxglove(Path(args.file), Path(args.foxglove))
+        print(f"wrote {args.foxglove}")
+    if not (args.json or args.csv or args.foxglove):
+        print("lida export: say --json OUT.mcap, --csv FOLDER and/or --foxglove OUT.mcap", file=sys.stderr)
         return 2
     return 0
 
@@ -182,6 +188,16 @@ def _bench(args: argparse.Namespace) -> int:
     from .bench import main as bench
 
     return bench(args)
+
+
+# Commands that parse their own arguments: name -> (module with main(argv) -> int, help).
+OWN_PARSERS = {
+    "vectors": ("lida.vectors", "write or check the shared test vectors (protocol/vectors)"),
+    "summary": ("lida.summary", "what a run did, from its recording: behaviors, broadcasts, plans, the outcome"),
+    "top": ("lida.top", "a live view of a running mind in the terminal (read only)"),
+    "foxglove": ("lida.foxglove_live", "stream a running mind to the Foxglove app (WebSocket)"),
+    "render": ("lida.render", "draw a recorded run, the arm and the object, to an MP4 or a GIF"),
+}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -246,6 +262,7 @@ def parser() -> argparse.ArgumentParser:
     export.add_argument("file")
     export.add_argument("--json", metavar="OUT.mcap")
     export.add_argument("--csv", metavar="FOLDER")
+    export.add_argument("--foxglove", metavar="OUT.mcap", help="for Foxglove with no set-up: 3D scene, plots, JSON")
     export.set_defaults(func=_export)
     mend = sub.add_parser("recover", help="mend a recording cut short (killed recorder) into a finished file")
     mend.add_argument("file")
@@ -268,7 +285,8 @@ def parser() -> argparse.ArgumentParser:
     conformance.add_argument("--seed", type=int, default=0)
     conformance.add_argument("--out", default="out/conformance", help="reference and logs (default out/conformance)")
     conformance.set_defaults(func=_conformance)
-    sub.add_parser("vectors", help="write or check the shared test vectors (protocol/vectors); see --help")
+    for name, (_, text) in OWN_PARSERS.items():
+        sub.add_parser(name, help=text + "; see --help")
     bench = sub.add_parser("bench", help="measure latency, lockstep speed, realtime CPU and lag, realtime reliability")
     bench.add_argument("--ticks", type=int, default=5000, help="lockstep ticks of the grip scenario (default 5000)")
     bench.add_argument("--messages", type=int, default=2000, help="messages for the latency test (default 2000)")
@@ -292,10 +310,9 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `lida` console script."""
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["vectors"]:  # its own options, which argparse would take for lida's
-        from .vectors import main as vectors
-
-        return vectors(argv[1:])
+    if argv[:1] and argv[0] in OWN_PARSERS:  # their own options, which argparse would take for lida's
+        module = importlib.import_module(OWN_PARSERS[argv[0]][0])
+        return module.main(argv[1:])
     args = parser().parse_args(argv)
     try:
         return args.func(args)

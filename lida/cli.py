@@ -47,8 +47,31 @@ def _run(args: argparse.Namespace) -> int:
     )
     # The environment goes to honcho as it is: every process applies the same defaults (settings.py).
     # The processes start in the checkout's root (the cwd), whichever folder the Procfile is in.
-    os.execv(str(honcho), [str(honcho), "start", "-f", str(procfile), *args.processes])
-    return 0
+    # honcho runs as a child so that the run's summary can follow it. Ctrl-C reaches the whole
+    # foreground group: honcho stops the set, lida waits for it (a Python handler, not SIG_IGN, which
+    # honcho would inherit); a SIGTERM sent to lida alone is passed on to honcho.
+    import signal
+    import subprocess
+
+    child: list[subprocess.Popen] = []
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, lambda *_: None)
+    signal.signal(signal.SIGTERM, lambda *_: [p.send_signal(signal.SIGTERM) for p in child if p.poll() is None])
+    try:
+        child.append(subprocess.Popen([str(honcho), "start", "-f", str(procfile), *args.processes]))
+        code = child[0].wait()
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    sys.stdout.flush()
+    recording = settings.recording_path()
+    if recording.is_file():
+        from .summary import facts, format_summary
+
+        print("\n" + format_summary(facts(recording)), flush=True)
+    else:
+        print(f"lida run: no recording at {recording}", file=sys.stderr)
+    return code if code >= 0 else 128 - code
 
 
 def _check(args: argparse.Namespace) -> int:

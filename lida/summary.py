@@ -248,8 +248,10 @@ def _object_outcome(s: Summary) -> str:
     if sim["first_lifted"] is not None:
         return (f"{name} FAILED: the object was lifted at tick {sim['first_lifted']} but is down again at tick "
                 f"{sim['at_tick']}{where}")
-    if not _complete(s):
-        return f"NOT LIFTED (yet): the object was not lifted by tick {sim['at_tick']}{where}"
+    ended = any(c["point"] in e["ends"] for e in s.expectations[-1:] for c in s.checkpoints
+                if c["behavior"] == e["behavior"])
+    if not _complete(s) or (s.expectations and not ended):
+        return f"NOT LIFTED: the object was not lifted by tick {sim['at_tick']}, the grip still under way{where}"
     if not plan:
         return f"NOT LIFTED: the object stayed on the ground{where}"
     return f"{name} FAILED: the object was never lifted{where}"

@@ -13,8 +13,9 @@ What the truth records, and so what a pose reproduces:
   stays at the file's place) and the object's centre (``object``; None: the object is gone and
   its geoms are left out). The object's orientation is not recorded: it is drawn upright (as
   the file stands it). joint0 and joint4 are held at 0 by the physics and are posed at 0.
-  A truth without ``joints`` (recordings before they were added) leaves the arm at its
-  reference pose (every joint 0, pointing straight up).
+  A truth without ``joints`` (recordings before they were added) poses the arm from its
+  recorded joint3 anchor and hand by inverse kinematics (``_joints_from_points``); without
+  those either, the arm stays at its reference pose (every joint 0, pointing straight up).
 - the push world: the robot's x, y and yaw (``robot``) and each box's x, y (``boxes``). Heights,
   the robot's tilt, the boxes' yaw and the wheels' rotation are not recorded: the robot and the
   boxes stand at the file's heights, upright, the boxes square to the axes.
@@ -169,7 +170,7 @@ class Scene:
 
     def _pose_arm(self, truth: Mapping[str, Any]) -> None:
         m, d = self.model, self.data
-        joints = truth.get("joints") or {}
+        joints = truth.get("joints") or self._joints_from_points(truth) or {}
         for j in ARM_JOINTS:
             d.qpos[self._qadr(j)] = float(joints.get(j, 0.0))
         for j in HELD_JOINTS:
@@ -188,6 +189,31 @@ class Scene:
             self._place_free(self._object, _AWAY if pos is None else pos)
             if pos is None:
                 self._hidden |= self._object_geoms
+
+    def _joints_from_points(self, truth: Mapping[str, Any]) -> dict[str, float] | None:
+        """joint1-3 from the recorded joint3 anchor and hand (recordings without ``joints``), by the arm's geometry.
+
+        Two-link inverse kinematics joint1 -> joint3 (elbow forward, as the arm works), then joint3
+        from the hand's direction; None when the truth lacks the points.
+        """
+        j3, hand = truth.get("joint3"), truth.get("hand")
+        if j3 is None or hand is None:
+            return None
+        m, d = self.model, self.data
+        d.qpos[:] = m.qpos0
+        base = truth.get("base")
+        if base is not None:
+            d.qpos[self._qadr("base_x")] = float(base[0]) - float(m.body("base").pos[0])
+        mujoco.mj_kinematics(m, d)
+        anchor = {j: d.xanchor[m.joint(j).id].copy() for j in ARM_JOINTS}
+        l1 = float(np.linalg.norm(anchor["joint2"] - anchor["joint1"]))
+        l2 = float(np.linalg.norm(anchor["joint3"] - anchor["joint2"]))
+        vx, vz = float(j3[0]) - anchor["joint1"][0], float(j3[2]) - anchor["joint1"][2]
+        c = (vx * vx + vz * vz - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        a2 = math.acos(min(max(c, -1.0), 1.0))
+        a1 = math.atan2(vx, vz) - math.atan2(l2 * math.sin(a2), l1 + l2 * math.cos(a2))
+        total = math.atan2(float(hand[0]) - float(j3[0]), float(hand[2]) - float(j3[2]))
+        return {"joint1": a1, "joint2": a2, "joint3": total - a1 - a2}
 
     def _pose_wheeled(self, truth: Mapping[str, Any]) -> None:
         m = self.model

@@ -19,6 +19,7 @@ import numpy as np
 from . import paths as scene
 from .measures import GripTrace, aperture_at_close, aperture_profile, grip_trace, max_aperture_before_close
 from .runner import Condition, Run, runs_for
+from .trial import example_trial
 
 SPEC = "specification"
 
@@ -315,6 +316,7 @@ def analyse(runs: list[Run], out: Path, grips: int = FULL.consecutive) -> dict[s
         plt.close(fig)
         summary["robustness"] = {"runs": len(ok), "succeeded": sum(ok), "rate": round(sum(ok) / len(ok), 3),
                                  "jitter": "x 0.24-0.28 m, width 0.02-0.04 m"}
+    example_trial([r for r in runs if r.condition.name == "fig12_consecutive"], out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "summary.txt").write_text(table(summary))
     return summary

@@ -34,6 +34,7 @@ import numpy as np
 from recorder.reader import in_tick_order
 
 from .runner import Condition, Run, runs_for
+from .trial import example_trial
 
 UNIT = 10  # ticks in one of the chapter's time units: one SMS step (10 ms), one lift move, one estimation step
 DURATIONS = list(range(6, 66))  # units; "the first 5 time units" are the initiation, not collected (line 1209)
@@ -420,6 +421,7 @@ def analyse(runs: list[Run], out: Path) -> dict[str, Any]:
     summary = {"unit_ticks": UNIT, "fig19": f19, "fig20": f20, "statements": statements(f19, f20)}
     _plot(f19, f20, out)
     _write_csv(runs, out / "lifts.csv")
+    example_trial([r for r in runs if r.condition.name.startswith("fig19")] or runs, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "summary.txt").write_text(table(summary))
     return summary

@@ -37,6 +37,7 @@ from scipy import stats
 from recorder.reader import in_tick_order
 
 from .runner import Condition, Run, runs_for
+from .trial import example_trial
 
 BLANKS = (0, 10, 20, 30, 40, 50)  # ticks (line 1573)
 PACINGS = ("realtime", "lockstep")
@@ -328,6 +329,7 @@ def analyse(runs: dict[str, list[Run]], out: Path, size: Size) -> dict[str, Any]
         summary["pacings"][pacing], clean[pacing] = analyse_pacing(pacing_runs)
     _plot(clean, summary, out)
     _write_csv(clean, out)
+    example_trial([r for rs in runs.values() for r in rs], out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "summary.txt").write_text(text(summary))
     return summary

@@ -33,6 +33,7 @@ from scipy import stats
 from recorder.reader import in_tick_order
 
 from .runner import Condition, Run, runs_for
+from .trial import example_trial
 
 STEP = 50  # ticks in one step of the agent (line 1389: "each step is simulated with 50 virtual time units")
 #: The six conditions (line 1378) and what each declares of the SMS's learning.
@@ -182,6 +183,7 @@ def analyse(runs: list[Run], out: Path, size: Size) -> dict[str, Any]:
     }
     _plot(by_condition, table, size, out)
     _write_csv(by_condition, size, out / "push.csv")
+    example_trial(runs, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "summary.txt").write_text(text(summary))
     return summary

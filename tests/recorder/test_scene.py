@@ -136,3 +136,15 @@ def test_the_finger_world_poses_the_finger() -> None:
     truth = world.truth()
     geoms = Scene("point.xml", "finger").pose(truth)
     assert np.allclose(_geom(geoms, "finger").pos[:2], truth["finger"], atol=MM)
+
+
+def test_a_truth_without_joints_is_posed_from_joint3_and_the_hand() -> None:
+    truth = _moved_arm(GripWorld(WORLDS_DIR / "grip.xml"), base_dx=0.01)
+    older = {k: v for k, v in truth.items() if k != "joints"}
+    scene = Scene()
+    geoms = scene.pose(older)
+    assert np.linalg.norm(np.array(scene.site("grip_center")) - truth["hand"]) < MM
+    for got, want in zip(_pad_tips(geoms), truth["tips"], strict=True):
+        assert np.linalg.norm(got - want) < MM
+    for j, angle in truth["joints"].items():
+        assert scene.data.qpos[scene.model.jnt_qposadr[scene.model.joint(j).id]] == pytest.approx(angle, abs=1e-3)

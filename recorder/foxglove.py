@@ -18,6 +18,7 @@ The live bridge (`lida.foxglove_live`) builds the same messages with the same fu
 from __future__ import annotations
 
 import json
+import logging
 import math
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -33,6 +34,8 @@ from services.runtime.envelope import Message
 from .export import to_json
 from .reader import PathLike, decode_message, records
 from .writer import CHUNK_SIZE, LIBRARY, NS_PER_TICK
+
+log = logging.getLogger(__name__)
 
 SCENE_TOPIC = "/scene"
 TF_TOPIC = "/tf"
@@ -284,7 +287,7 @@ class _Out:
         self.add(topic, tick, json.dumps(values, separators=(",", ":")).encode())
 
 
-class _Scene:
+class SceneSampler:
     """Poses the world's geoms from ground truth, at most once per period of simulated time."""
 
     def __init__(self, pose: Callable[[dict[str, Any]], list[Any]] | None, period: int) -> None:
@@ -298,7 +301,7 @@ class _Scene:
         return scene_update(self.pose(truth), tick)  # type: ignore[misc]
 
 
-def derived(message: Message, scene: _Scene, out: _Out) -> None:
+def derived(message: Message, scene: SceneSampler, out: _Out) -> None:
     """The Foxglove messages one recorded message gives: the scene, the frames, its plot."""
     if is_truth(message):
         if scene.due(message.tick):
@@ -318,7 +321,17 @@ def scene_pose(src: PathLike) -> Callable[[dict[str, Any]], list[Any]]:
     return Scene.from_recording(src).pose
 
 
-def _copy(src: PathLike, out: _Out, scene: _Scene) -> None:
+def _pose_or_none(src: PathLike) -> Callable[[dict[str, Any]], list[Any]] | None:
+    from .scene import SceneError  # noqa: PLC0415
+
+    try:
+        return scene_pose(src)
+    except SceneError as exc:
+        log.warning("no /scene: %s", exc)
+        return None
+
+
+def _copy(src: PathLike, out: _Out, scene: SceneSampler) -> None:
     """Every record of `src` into `out`: schemas, channels and messages as JSON, metadata; and what they give."""
     channels: dict[int, Channel] = {}
     schema_ids: dict[int, int] = {0: 0}
@@ -342,14 +355,15 @@ def to_foxglove(
 ) -> dict[str, int]:
     """Write `dst` for Foxglove from the recording `src`; messages written per topic.
 
-    `scene=False` leaves out /scene (no MuJoCo world needed); /tf and /plots come anyway.
+    `scene=False` leaves out /scene (no MuJoCo world needed); /tf and /plots come anyway. So does
+    a recording whose world cannot be known (no declaration in its metadata), with a warning.
     """
     Path(dst).parent.mkdir(parents=True, exist_ok=True)
-    pose = scene_pose(src) if scene else None
+    pose = _pose_or_none(src) if scene else None
     with open(dst, "wb") as file:
         writer = Writer(file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         writer.start(profile="", library=LIBRARY)
         out = _Out(writer)
-        _copy(src, out, _Scene(pose, period))
+        _copy(src, out, SceneSampler(pose, period))
         writer.finish()
     return dict(out.counts)

@@ -18,10 +18,12 @@ import jsonschema_rs
 import pytest
 from mcap.reader import make_reader
 
+from recorder import RecordingWriter
 from recorder.foxglove import SCENE_TOPIC, TF_TOPIC, primitives, scene_update, to_foxglove
 from recorder.reader import read
 from recorder.scene import Geom
 from recorder.writer import NS_PER_TICK
+from tests.recorder.helpers import payload
 
 # --- protobuf, from the declared descriptors -------------------------------------------------
 
@@ -200,6 +202,24 @@ def test_scene_update_decodes_with_the_schema_it_declares() -> None:
     (cube,) = entity["cubes"]
     assert _position(cube) == [1.0, 2.0, 3.0]
     assert [cube["size"].get(k, 0.0) for k in "xyz"] == pytest.approx([0.2, 0.4, 0.6])
+
+
+def test_a_recording_without_a_declaration_exports_without_a_scene(mcap_path: Path, tmp_path: Path) -> None:
+    truth = {"tips": [[0, 0.01, 0.1], [0, -0.01, 0.1]], "hand": [0, 0, 0.2], "aperture": 0.02, "object": [0.3, 0, 0.04]}
+    with RecordingWriter(mcap_path, {"lida.run": {"agent": "a1"}}) as writer:
+        writer.write("lida/a1/sim/truth", payload("ground_truth", 0, 7, truth), 10)
+        writer.write("lida/a1/sim/clock", payload("clock", 0, 9), 11)
+    counts = to_foxglove(mcap_path, tmp_path / "fox.mcap")
+    assert counts == {"lida/a1/sim/truth": 1, "lida/a1/sim/clock": 1, "/tf": 1, "/plots/arm": 1}
+    rows = decoded(read_export(tmp_path / "fox.mcap")[1])
+    assert {(topic, log_time) for topic, log_time, _ in rows} == {
+        ("lida/a1/sim/truth", 7 * NS_PER_TICK),
+        ("lida/a1/sim/clock", 9 * NS_PER_TICK),
+        ("/tf", 7 * NS_PER_TICK),
+        ("/plots/arm", 7 * NS_PER_TICK),
+    }
+    plot = next(value for topic, _, value in rows if topic == "/plots/arm")
+    assert plot == {"tick": 7, "aperture": 0.02, "object_z": 0.04, "hand_z": 0.2}
 
 
 # --- a real recording --------------------------------------------------------------------------

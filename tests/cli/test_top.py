@@ -249,7 +249,10 @@ def test_the_command_line():
 
 
 ROOT = Path(__file__).resolve().parents[2]
-TOP_LISTENS_S = 12  # long enough for the mind to start on a loaded machine and send two healths
+# top listens from the mind's start (it must hear the one behavior, sent 0.4 s after the barrier) for long enough
+# for the mind to start on a loaded machine (up to ~15 s seen) and send two healths; the mind runs on after that.
+TOP_LISTENS_S = 20
+MIND_TICKS = 26000
 
 
 @pytest.fixture(scope="module")
@@ -259,8 +262,8 @@ def watched(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("top")
     recording = folder / "run.mcap"
-    env = mind_env(free_port_base(9), LIDA_AGENT=f"top{os.getpid()}", LIDA_PACING="realtime", LIDA_TICKS="20000",
-                   LIDA_RECORDING=str(recording), LIDA_STORE=str(folder / "store"))
+    env = mind_env(free_port_base(9), LIDA_AGENT=f"top{os.getpid()}", LIDA_PACING="realtime",
+                   LIDA_TICKS=str(MIND_TICKS), LIDA_RECORDING=str(recording), LIDA_STORE=str(folder / "store"))
     bin_dir = Path(sys.executable).parent
     log = open(folder / "honcho.log", "w")  # noqa: SIM115 - closed below
     mind = subprocess.Popen([str(bin_dir / "lida"), "run"], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
@@ -268,7 +271,7 @@ def watched(tmp_path_factory):
     try:
         top = subprocess.run([str(bin_dir / "lida"), "top", "--once", str(TOP_LISTENS_S)], cwd=ROOT, env=env,
                              capture_output=True, text=True, timeout=TOP_LISTENS_S + 60)
-        mind_rc = mind.wait(120)
+        mind_rc = mind.wait(180)
     finally:
         if mind.poll() is None:
             os.killpg(mind.pid, signal.SIGTERM)
@@ -282,17 +285,19 @@ def test_top_once_shows_every_module_alive_and_stepping(watched):
     top, _, honcho, _ = watched
     assert top.returncode == 0, top.stdout + top.stderr + honcho[-3000:]
     lines = top.stdout.splitlines()
-    rows = {line.split()[0]: line.split() for line in lines if line.split() and line.split()[0] in PROCESSES}
+    head = next(i for i, line in enumerate(lines) if line.startswith("process "))
+    end = lines.index("", head)
+    rows = {line.split()[0]: line.split() for line in lines[head + 1 : end]}
+    shown = {line.split()[0]: line for line in lines[end + 1 :] if line.split()}
     assert set(rows) == set(PROCESSES), top.stdout
     for name, row in rows.items():
         assert row[1] == "yes", top.stdout
         if name != "recorder":
             assert row[2] == "realtime" and float(row[4]) > 0, top.stdout
             assert row[7] == "0" and row[8] == "0", top.stdout  # nothing invalid, nothing dropped
-    shown = {line.split()[0]: line for line in lines if line.split()}
     assert "attend_" in shown["conscious"], top.stdout
     assert shown["behavior"].split()[1] == "grip", top.stdout
-    assert shown["sms"].split()[:2] == ["sms", "plan"], top.stdout
+    assert shown["sms"].split(maxsplit=1)[1].startswith("plan grip"), top.stdout
     assert "object height" in top.stdout and "joint1" in top.stdout
 
 
@@ -319,7 +324,7 @@ def test_the_state_folds_the_watched_run_s_recording(watched):
     for i, record in enumerate(read(recording)):
         state.fold(record.message, at=start + i * 1e-4)
     rows = {r["name"]: r for r in state.snapshot_rows(start)}
-    assert rows["sim"]["tick"] == 20000 and rows["sim"]["invalid"] == 0
+    assert rows["sim"]["tick"] == MIND_TICKS and rows["sim"]["invalid"] == 0
     assert all(state.rows[m].steps for m in PROCESSES if m != "recorder")
     assert state.conscious().startswith("#") and state.behavior().startswith("grip ")
     assert state.sms().startswith("plan grip")

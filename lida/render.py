@@ -223,7 +223,7 @@ def _camera(scene: Scene) -> Any:
 #: Plain views: which world axes go across and up the picture, the centre and the width shown (m).
 _VIEWS: dict[str, tuple[int, int, tuple[float, float], float]] = {
     "arm": (0, 2, (0.08, 0.2), 0.8),
-    "wheeled": (0, 1, (0.0, 0.0), 1.4),
+    "wheeled": (0, 1, (0.0, 0.0), 1.8),
     "finger": (0, 1, (0.0, 0.0), 0.3),
 }
 

@@ -139,6 +139,7 @@ def record(settings: Settings, stop: Stop) -> RecordingWriter:
     path.parent.mkdir(parents=True, exist_ok=True)
     names = wiring(settings.mind_path()).names + ["recorder"]
     session = open_session(settings, "recorder", names)
+    token = None
     try:
         with RecordingWriter(path, run_metadata(settings)) as writer:
             log.info("recording %s/** to %s", settings.prefix, path)
@@ -149,7 +150,9 @@ def record(settings: Settings, stop: Stop) -> RecordingWriter:
                 writer.flush_if_due()
             log.info("%s: finishing the recording", stop.signal)
             _finish(receiver, writer)
-            token.undeclare()
+        # The file is finished before anything of the session is let go: a supervisor that kills
+        # a slow process (honcho, after 5 s) then loses nothing of the recording.
+        token.undeclare()
     finally:
         session.close()
     return writer

@@ -267,13 +267,17 @@ class Shell:
         self.trust.accept(key, message)
         return message
 
-    def _reference(self) -> int:
-        """This module's own time, which no message may be stamped far past (rule 7)."""
-        if self.settings.pacing == "lockstep":
-            return max(self._at, self._max_through)
-        if self.is_clock:
-            return self._at
-        return self._clocks.reference(time.monotonic())
+    def _reference(self) -> int | None:
+        """This module's own time, which no message may be stamped far past (rule 6); None before it has one.
+
+        A process that joins a running mind hears data before it hears the time (a clock, a promise):
+        it cannot judge them yet, and takes them; rule 6 applies from its first time on.
+        """
+        if self.settings.pacing == "lockstep" or self.is_clock:
+            now = max(self._at, self._max_through)
+        else:
+            now = self._clocks.reference(time.monotonic())
+        return None if now < 0 else now
 
     def _accept(self, key: str, payload: bytes) -> None:
         if key in self._data:

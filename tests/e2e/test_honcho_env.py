@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from recorder.reader import metadata, read
+from recorder.reader import finished, metadata, read
 from tests.support.procs import ROOT, free_port_base, mind_env
 
 pytestmark = pytest.mark.e2e
@@ -39,6 +39,7 @@ def test_plain_honcho_start_takes_the_environment(tmp_path):
     env = overrides(tmp_path, "plain")
     proc = subprocess.run([HONCHO, "start"], env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:]
+    assert finished(tmp_path / "run.mcap"), f"the recording was not finished; honcho said:\n{proc.stdout[-3000:]}"
     check_recording(tmp_path / "run.mcap", "plain")
 
 

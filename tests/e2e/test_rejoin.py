@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from services.runtime.envelope import Message
+from services.runtime.trust import HORIZON
 from tests.support.mind import START_TIMEOUT_S, Mind
 
 pytestmark = pytest.mark.e2e
@@ -52,8 +53,12 @@ def test_a_killed_module_started_again_rejoins_a_realtime_mind_at_the_current_ti
         mind.wait(lambda: mind.clock_tick() >= 3000, START_TIMEOUT_S, "the realtime mind to reach tick 3000")
         for victim in ("procedural", "sms"):
             mind.kill(victim)
-            gone_at = mind.clock_tick()
-            mind.wait(lambda: mind.clock_tick() >= gone_at + 500, 30, "the others to run on")  # noqa: B023
+            # the SMS comes back past HORIZON: its first clock is a late one, held until the next agrees,
+            # and the data that come before it cannot be judged by a time it does not have yet (rule 6)
+            back_at = mind.clock_tick() + 500
+            if victim == "sms":
+                back_at = max(back_at, HORIZON + 1000)
+            mind.wait(lambda: mind.clock_tick() >= back_at, 30, "the others to run on")  # noqa: B023
             memory_before = _memory(mind.folder / "store") if victim == "sms" else None
             tick_at_start = mind.clock_tick()
             started = mind.start(victim)

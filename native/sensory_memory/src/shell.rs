@@ -468,7 +468,7 @@ impl Shell {
     fn trusted(&mut self, key: &str, payload: &[u8], schema: &str) -> Option<Message> {
         let message = self.valid(key, payload, schema)?;
         let reference = self.reference();
-        if let Some((kind, reason)) = self.trust.check(key, &message, Some(reference)) {
+        if let Some((kind, reason)) = self.trust.check(key, &message, reference) {
             self.invalid(key, kind, &reason);
             return None;
         }
@@ -476,12 +476,14 @@ impl Shell {
         Some(message)
     }
 
-    /// This module's own time, which no message may be stamped far past (rule 6).
-    fn reference(&self) -> i64 {
-        match self.settings.pacing {
+    /// This module's own time, which no message may be stamped far past (rule 6); None before it has one
+    /// (a process joining a running mind hears data before the time: it takes them).
+    fn reference(&self) -> Option<i64> {
+        let now = match self.settings.pacing {
             Pacing::Lockstep => self.at.max(self.max_through),
             Pacing::Realtime => self.clocks.reference(monotonic()),
-        }
+        };
+        (now >= 0).then_some(now)
     }
 
     /// Rule 8: follow a clock message only if the clock could have sent it (a newcomer: once confirmed).

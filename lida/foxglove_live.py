@@ -30,7 +30,7 @@ from services.runtime.envelope import DecodeError, Message, decode
 from services.runtime.schemas import registry
 from services.runtime.settings import Settings, SettingsError, from_env
 from services.runtime.wiring import wiring
-from services.runtime.zenoh_session import config
+from services.runtime.zenoh_session import open_watcher
 
 log = logging.getLogger("lida.foxglove")
 PROCESS = "foxglove"  # not a process of the mind: it listens on no port of the mesh
@@ -67,8 +67,7 @@ def scene_pose(settings: Settings) -> Callable[[dict[str, Any]], list[Any]]:
 
 def open_listening_session(settings: Settings) -> zenoh.Session:
     """A session that connects to every process of the mesh and listens on none of its ports."""
-    names = [*wiring(settings.mind_path()).names, "recorder"]
-    return zenoh.open(config(settings, PROCESS, names))
+    return open_watcher(settings, PROCESS, wiring(settings.mind_path()).processes)
 
 
 class Bridge:

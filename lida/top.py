@@ -374,13 +374,11 @@ class Feed:
         import zenoh
 
         from services.runtime.envelope import decode
-        from services.runtime.zenoh_session import config
+        from services.runtime.zenoh_session import open_watcher
 
         self._decode = decode
         self.state = state
-        conf = config(settings, "lida-top", processes)
-        conf.insert_json5("listen/endpoints", "[]")  # also over a ZENOH_CONFIG: never take a process's port
-        self.session = zenoh.open(conf)
+        self.session = open_watcher(settings, "lida-top", processes)
         self._alive = zenoh.SampleKind.PUT
         self._subs = [self.session.declare_subscriber(key, self._on_sample) for key in keys]
         self._liveliness = self.session.liveliness().declare_subscriber(

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-SEQ_JUMP = 1_000  # as services/runtime/trust.py: a bigger jump counts only once the next message confirms it
+from services.runtime.trust import SEQ_JUMP  # a bigger jump counts only once the next message confirms it
 
 
 @dataclass

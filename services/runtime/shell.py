@@ -96,9 +96,8 @@ class Shell:
         self._done: set[str] = set()
         self._done_token: Any = None
         self._clock_key = settings.key(self.mind.clock, "clock")
-        self._clock = Clock()  # the trusted clock (realtime)
-        self._clocks = ClockWatch()
         self.trust = Trust(self._owners())
+        self._clocks = ClockWatch()  # the trusted clock (realtime) and a newcomer's pending one
         self._alive_prefix = f"{settings.prefix}/alive/"
         self._consumers = {m for m in self.mind.names if any(i.module == name for i in self.mind[m].inputs)}
         self._left: set[str] = set()  # processes whose token went away after the barrier
@@ -178,10 +177,9 @@ class Shell:
 
     def _owners(self) -> dict[str, str]:
         """Every consumed key and the module that publishes on it (rule 5: src is the key's module)."""
-        owners = {self.settings.key(i.module, i.channel): i.module for i in self.wiring.inputs}
-        owners |= {self.settings.key(m, "watermark"): m for m in self.wiring.producers}
-        owners[self.settings.key(self.mind.clock, "clock")] = self.mind.clock
-        return owners
+        return {key: module for key, (module, _, _) in self._data.items()} | self._watermarks | {
+            self._clock_key: self.mind.clock
+        }
 
     # ----- receiving -------------------------------------------------------------
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -208,7 +206,6 @@ class Shell:
             self.lockstep.forget(module)
             if module == self.mind.clock:
                 self._clocks.forget()
-                self._clock = Clock()
             return
         if module not in self._left:  # present since the barrier: not a comeback
             return
@@ -311,7 +308,6 @@ class Shell:
             self._invalid(key, *verdict)
             return
         self.trust.accept(key, message)
-        self._clock = self._clocks.trusted
         self._newest = max(self._newest, message.tick)
 
     def _wait(self, condition: Callable[[], bool], what: Callable[[], None] | None = None) -> bool:
@@ -500,11 +496,12 @@ class Shell:
     def _run_realtime(self) -> None:
         tick = self.core.first_tick()
         while not self.stopping and not self._past_end(tick):
-            now = self._clock.now(time.monotonic())
+            clock = self._clocks.trusted
+            now = clock.now(time.monotonic())
             if tick > now:
-                heard = self._clock.tick >= 0 and tick <= self._clock.tick + self._clock.every
+                heard = clock.tick >= 0 and tick <= clock.tick + clock.every
                 # Sleep until the pace reaches the tick, or (past the clock's horizon) until the next clock.
-                wait = self._clock.wall_of(tick) - time.monotonic() if heard else 0.05
+                wait = clock.wall_of(tick) - time.monotonic() if heard else 0.05
                 self._pump(min(max(wait, 0.0), 0.05))
                 continue
             due = max(tick, self._latest_due(min(now, self.settings.ticks) if self.settings.ticks else now))
@@ -519,7 +516,7 @@ class Shell:
     def _publish_health(self) -> None:
         self._next_health = time.monotonic() + HEALTH_PERIOD_S
         c = self.counters
-        newest = max(self._newest, self._clock.now(time.monotonic()))
+        newest = max(self._newest, self._clocks.trusted.now(time.monotonic()))
         if self.settings.ticks > 0:
             newest = min(newest, self.settings.ticks + 1)  # nothing past the end is due
         body = {

@@ -75,3 +75,12 @@ def open_session(settings: Settings, process: str, names: list[str]) -> zenoh.Se
             f"give this mind its own ports with LIDA_ZENOH_PORT (the mesh takes {len(names)} from it) "
             "or its own ZENOH_CONFIG"
         ) from None
+
+
+def open_watcher(settings: Settings, name: str, names: list[str]) -> zenoh.Session:
+    """A read-only session on a mind (lida top, the Foxglove bridge): it connects to every process
+    of the mesh and listens on none of their ports, over a ZENOH_CONFIG too; `name` must not be
+    one of `names`. It declares nothing: the mind neither waits for it nor notices it."""
+    conf = config(settings, name, names)
+    conf.insert_json5("listen/endpoints", "[]")
+    return zenoh.open(conf)

@@ -63,8 +63,8 @@ class BrokenShell(Shell):
     def _hear_clock(self, key: str, message: Message) -> None:
         if self.fault != "trusting":
             super()._hear_clock(key, message)
-        elif message.tick > self._clock.tick:  # follows any clock that is further on
-            self._clock = clock_of(message, time.monotonic())
+        elif message.tick > self._clocks.trusted.tick:  # follows any clock that is further on
+            self._clocks.trusted = clock_of(message, time.monotonic())
             self._newest = max(self._newest, message.tick)
 
     def _wait_for_mind(self) -> None:

@@ -117,10 +117,22 @@ class MindRun:
     folder: str = ""
     procfile: str = "Procfile"
     cpu_by_process: dict[str, float] = field(default_factory=dict)
+    scenario: str = "grip"
+    messages: int = 0  # messages recorded (everything any module published)
+    deliveries: int = 0  # those messages times the processes that receive each (the recorder included)
+    payload_bytes: int = 0  # their payloads' total size
 
     @property
     def simulated_s(self) -> float:
         return self.ticks_seen / 1000.0
+
+    @property
+    def cpu_per_simulated_s(self) -> float:
+        return self.cpu_s / self.simulated_s
+
+    @property
+    def ticks_per_s(self) -> float:
+        return self.ticks_seen / self.seconds
 
 
 def _cpu(pid: int) -> float:
@@ -138,8 +150,20 @@ def _argv(command: str) -> list[str]:
     return argv
 
 
-def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0, procfile: str = "Procfile") -> MindRun:
-    """Start the Procfile's processes on the grip scenario, run to `ticks`, measure."""
+def run_mind(
+    pacing: str,
+    ticks: int,
+    rate: float = 1.0,
+    seed: int = 0,
+    procfile: str = "Procfile",
+    scenario: str = "grip",
+    null: Path | None = None,
+) -> MindRun:
+    """Start the Procfile's processes on `scenario`, run to `ticks`, measure.
+
+    With `null` (a recording of the same scenario), every module runs a null core that replays
+    that recording's outputs (`lida.floor`): the cost of the mind without its cognition.
+    """
     base = free_port_base(len(wiring().processes))
     folder = Path(tempfile.mkdtemp(prefix="lida-bench-"))
     env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_")}
@@ -147,8 +171,9 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0, procfile
         LIDA_PACING=pacing, LIDA_TICKS=str(ticks), LIDA_ZENOH_PORT=str(base), LIDA_AGENT="bench",
         LIDA_RATE=str(rate), LIDA_SEED=str(seed), LIDA_RECORDING=str(folder / "bench.mcap"),
         LIDA_STORE=str(folder / "store"), PYTHONPATH=str(ROOT), LIDA_LOG_LEVEL="WARNING",
+        LIDA_SCENARIO=scenario,
     )
-    run = MindRun(pacing, ticks, rate, seed, folder=str(folder), procfile=procfile)
+    run = MindRun(pacing, ticks, rate, seed, folder=str(folder), procfile=procfile, scenario=scenario)
     frames: list[tuple[float, int]] = []  # (arrival, tick) of each sensor frame
     session = open_session(from_env(env), "bench", wiring().processes)
 
@@ -157,10 +182,13 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0, procfile
 
     sub = session.declare_subscriber("lida/bench/sim/sensors", on_frame)
     procs = {}
+    modules = set(wiring().names)
     for line in (ROOT / procfile).read_text().splitlines():
         name, _, command = line.partition(":")
         if command.strip():
             argv = _argv(command)
+            if null is not None and name in modules:
+                argv = [sys.executable, "-m", "lida.floor", "null", name, str(null)]
             log = open(folder / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
             procs[name] = subprocess.Popen(argv, env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
     try:
@@ -179,7 +207,9 @@ def run_mind(pacing: str, ticks: int, rate: float = 1.0, seed: int = 0, procfile
     if len(frames) < 2:
         raise RuntimeError(f"the mind did not run; logs in {folder}")
     run.seconds, run.ticks_seen = frames[-1][0] - frames[0][0], frames[-1][1] - frames[0][1]
-    run.lag, run.lifted_at = _from_recording(folder / "bench.mcap")
+    run.lag, run.lifted_at, run.messages, run.deliveries, run.payload_bytes = _from_recording(
+        folder / "bench.mcap", pacing
+    )
     return run
 
 
@@ -205,9 +235,14 @@ def _measure(procs: dict[str, subprocess.Popen], frames: list[tuple[float, int]]
     return {n: last[n] - first[n] for n in first}
 
 
-def _from_recording(path: Path) -> tuple[dict[str, int], int | None]:
-    """Each module's largest health tick_lag (the last report excepted: it is sent at stop) and the lift."""
+def _from_recording(path: Path, pacing: str) -> tuple[dict[str, int], int | None, int, int, int]:
+    """Each module's largest health tick_lag (the last report excepted: it is sent at stop), the lift,
+    and the messages recorded, their deliveries (receivers of each key, the recorder included) and bytes."""
+    from mcap.records import Channel
+    from mcap.records import Message as McapMessage
+
     from recorder.reader import read as read_recording
+    from recorder.reader import records
 
     lags: dict[str, list[int]] = {}
     lifted = None
@@ -217,22 +252,47 @@ def _from_recording(path: Path) -> tuple[dict[str, int], int | None]:
             lags.setdefault(module, []).append(int(rec.message.body["tick_lag"]))
         elif channel == "truth" and lifted is None and rec.message.body.get("object_lifted"):
             lifted = rec.message.tick
-    return {m: max(v[:-1] or [0]) for m, v in sorted(lags.items())}, lifted
+    receivers = receivers_by_key(pacing)
+    topics: dict[int, str] = {}
+    messages = deliveries = size = 0
+    for record in records(path):
+        if isinstance(record, Channel):
+            topics[record.id] = record.topic
+        elif isinstance(record, McapMessage):
+            topic = "/".join(topics[record.channel_id].split("/")[2:])
+            messages += 1
+            deliveries += 1 + receivers.get(topic, 0)
+            size += len(record.data)
+    return {m: max(v[:-1] or [0]) for m, v in sorted(lags.items())}, lifted, messages, deliveries, size
 
 
-def in_process(ticks: int) -> dict[str, Any]:
+def receivers_by_key(pacing: str) -> dict[str, int]:
+    """How many modules subscribe to each `module/channel` key in `pacing` (the recorder not counted)."""
+    from services.runtime.shell import subscribed_keys
+
+    mind = wiring()
+    counts: Counter[str] = Counter()
+    for name in mind.names:
+        for key in subscribed_keys(mind, name, pacing):
+            counts[key] += 1
+    return dict(counts)
+
+
+def in_process(ticks: int, scenario: str = "grip") -> dict[str, Any]:
     """The same cores, wired the same way, stepped in one process without Zenoh; each core's cost."""
-    settings = from_env({k: v for k, v in os.environ.items() if not k.startswith("LIDA_")})
+    env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_")}
+    settings = from_env({**env, "LIDA_SCENARIO": scenario})
     mind = InProcessMind.build(wiring(), read(settings.scenario_file()), seed=0)
     spent: Counter[str] = Counter()
     steps: Counter[str] = Counter()
     for name, core in mind.cores.items():
         core.step = _timed(core.step, name, spent, steps)  # type: ignore[method-assign]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     mind.run(ticks)
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
     per_step = {name: spent[name] / steps[name] * 1e6 for name in mind.cores if steps[name]}
-    return {"ticks": ticks, "seconds": elapsed, "ticks_per_s": ticks / elapsed, "us_per_step": per_step}
+    return {"ticks": ticks, "seconds": elapsed, "ticks_per_s": ticks / elapsed, "us_per_step": per_step,
+            "cpu_per_simulated_s": cpu / (ticks / 1000.0)}
 
 
 def _timed(step: Any, name: str, spent: Counter[str], steps: Counter[str]) -> Any:
@@ -281,27 +341,94 @@ def main(args: argparse.Namespace) -> int:
     print(f"one-hop latency over Zenoh on loopback ({args.messages} messages, encode+decode+validate included)")
     lat = report["latency"] = latency(args.messages)
     print(f"  p50 {lat['p50_us']:.0f} us   p99 {lat['p99_us']:.0f} us   lost {lat['lost']}")
-    print(f"whole mind, lockstep, grip scenario, {args.ticks} ticks, {len(wiring().processes)} processes")
-    dist = run_mind("lockstep", args.ticks)
-    report["lockstep"] = {**asdict(dist), "ticks_per_s": dist.simulated_s * 1000 / dist.seconds}
-    print(f"  {report['lockstep']['ticks_per_s']:.0f} ticks/s ({dist.seconds:.1f} s), {dist.cpu_s:.1f} CPU-s")
-    print("the same cores in one process, no Zenoh")
-    local = report["in_process"] = in_process(args.ticks)
-    print(f"  {local['ticks_per_s']:.0f} ticks/s ({local['seconds']:.1f} s); per step: "
-          + ", ".join(f"{n} {us:.0f} us" for n, us in local["us_per_step"].items()))
-    ratio = report["ratio"] = report["lockstep"]["ticks_per_s"] / local["ticks_per_s"]
-    print(f"ratio distributed / in-process: {ratio:.2f}")
-    for rate in (1.0, 5.0):
-        ticks = int(args.realtime_s * 1000 * rate)
-        run = run_mind("realtime", ticks, rate=rate)
-        cpu = run.cpu_s / run.simulated_s
-        report[f"realtime_rate_{rate:g}"] = {**asdict(run), "cpu_per_simulated_s": cpu}
-        print(f"whole mind, realtime, LIDA_RATE={rate:g}, {ticks} ticks: {cpu:.2f} CPU-s per simulated s; "
-              f"largest tick lag " + ", ".join(f"{m} {lag}" for m, lag in run.lag.items()))
+    report.update(_speed(args))
+    report["floor"] = _floor(args, report)
     if not args.no_native:
         report["native"] = native(args)
     _write(args, report)
     return 0
+
+
+def _median(values: list[float]) -> float:
+    return statistics.median(values) if values else float("nan")
+
+
+def _speed(args: argparse.Namespace) -> dict[str, Any]:
+    """The targets' figures: lockstep speed and realtime CPU against the in-process mind, each run
+    `--repeat` times, the in-process mind run beside each, the ratio taken within each pair."""
+    out: dict[str, Any] = {}
+    n = len(wiring().processes)
+    print(f"whole mind, lockstep, grip scenario, {args.ticks} ticks, {n} processes, against the same cores "
+          f"in one process without Zenoh; {args.repeat} runs")
+    pairs = []
+    for _ in range(args.repeat):
+        dist, local = run_mind("lockstep", args.ticks), in_process(args.ticks)
+        pairs.append((dist, local))
+        print(f"  {dist.ticks_per_s:.0f} ticks/s distributed ({dist.cpu_s:.1f} CPU-s), {local['ticks_per_s']:.0f} "
+              f"in-process: ratio {dist.ticks_per_s / local['ticks_per_s']:.2f}")
+    local = pairs[-1][1]
+    print("  in-process cost per step: " + ", ".join(f"{m} {us:.0f} us" for m, us in local["us_per_step"].items()))
+    ratio = _median([d.ticks_per_s / loc["ticks_per_s"] for d, loc in pairs])
+    out["lockstep"] = {"runs": [{**asdict(d), "ticks_per_s": d.ticks_per_s} for d, _ in pairs],
+                       "in_process": [loc for _, loc in pairs], "ratio_median": ratio}
+    out["in_process"] = local
+    out["ratio"] = ratio
+    print(f"  median ratio distributed / in-process: {ratio:.2f} (target >= 0.5)")
+    ticks = int(args.realtime_s * 1000)
+    print(f"whole mind, realtime, LIDA_RATE=1, {ticks} ticks: CPU of all processes per simulated second, "
+          f"against the in-process CPU of the same ticks; {args.repeat} runs")
+    runs = []
+    for _ in range(args.repeat):
+        run, local = run_mind("realtime", ticks), in_process(ticks)
+        runs.append((run, local))
+        print(f"  {run.cpu_per_simulated_s:.3f} CPU-s per simulated s, in-process {local['cpu_per_simulated_s']:.3f}: "
+              f"{run.cpu_per_simulated_s / local['cpu_per_simulated_s']:.1f}x; largest lag "
+              f"{max(run.lag.values(), default=0)} ticks")
+    times = _median([r.cpu_per_simulated_s / loc["cpu_per_simulated_s"] for r, loc in runs])
+    out["realtime_rate_1"] = {"runs": [{**asdict(r), "cpu_per_simulated_s": r.cpu_per_simulated_s} for r, _ in runs],
+                              "times_in_process_median": times}
+    print(f"  median: {times:.1f}x the in-process CPU (target <= 3x)")
+    for scenario, rate in (("grip", 5.0), ("priming", args.priming_rate)):
+        ticks = int(args.realtime_s * 1000 * rate)
+        run = run_mind("realtime", ticks, rate=rate, scenario=scenario)
+        worst = max(run.lag.values(), default=0)
+        out[f"realtime_{scenario}_rate_{rate:g}"] = {**asdict(run), "cpu_per_simulated_s": run.cpu_per_simulated_s}
+        print(f"whole mind, realtime, {scenario}, LIDA_RATE={rate:g}, {ticks} ticks: {run.cpu_per_simulated_s:.2f} "
+              f"CPU-s per simulated s; largest tick lag {worst} (" + ", ".join(f"{m} {g}" for m, g in run.lag.items())
+              + ")")
+    return out
+
+
+def _floor(args: argparse.Namespace, report: dict[str, Any]) -> dict[str, Any]:
+    """The null mind (the same processes, pacing and recorder; cores that only replay the real outputs)
+    beside bare zenoh-python at the null mind's own rate and message size: CPU per message."""
+    from .floor import bare_run
+
+    out: dict[str, Any] = {}
+    print("the floor: the null mind (cores replay a real run's outputs) against bare zenoh-python "
+          "(one publisher, N FIFO subscribers), CPU of all processes per message published")
+    reference = Path(report["lockstep"]["runs"][-1]["folder"]) / "bench.mcap"
+    for pacing, ticks in (("lockstep", args.ticks), ("realtime", int(args.realtime_s * 1000))):
+        nulls = [run_mind(pacing, ticks, null=reference) for _ in range(args.repeat)]
+        null = sorted(nulls, key=lambda r: r.cpu_s / max(r.messages, 1))[len(nulls) // 2]
+        per_message = null.cpu_s / null.messages * 1e6
+        fanout = null.deliveries / null.messages
+        receivers = max(1, round(fanout))
+        size = null.payload_bytes // max(null.messages, 1)
+        rate = null.messages / null.seconds
+        paced = bare_run(receivers, null.messages, rate, size)
+        b2b = bare_run(receivers, null.messages, 0.0, size)
+        ratio = per_message / paced.us_per_message
+        out[pacing] = {"null": asdict(null), "us_per_message": per_message, "deliveries_per_message": fanout,
+                       "bare_paced": asdict(paced) | {"us_per_message": paced.us_per_message},
+                       "bare_back_to_back": asdict(b2b) | {"us_per_message": b2b.us_per_message},
+                       "null_over_bare": ratio}
+        print(f"  {pacing}: null mind {null.messages} messages ({fanout:.2f} receivers each, {size} bytes, "
+              f"{rate:.0f}/s): {per_message:.0f} us a message; bare Zenoh, {receivers} subscribers, paced at "
+              f"{rate:.0f}/s: {paced.us_per_message:.0f} us, back to back: {b2b.us_per_message:.1f} us; "
+              f"null / bare paced {ratio:.1f}x (target <= 2x)")
+        print("    null mind's CPU by process: " + ", ".join(f"{p} {c:.2f}" for p, c in null.cpu_by_process.items()))
+    return out
 
 
 NATIVE_PROCFILE = "Procfile.rust"

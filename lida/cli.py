@@ -314,6 +314,10 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--ticks", type=int, default=5000, help="lockstep ticks of the grip scenario (default 5000)")
     bench.add_argument("--messages", type=int, default=2000, help="messages for the latency test (default 2000)")
     bench.add_argument("--realtime-s", type=float, default=10.0, help="simulated seconds of each realtime run")
+    bench.add_argument("--repeat", type=_positive, default=3,
+                       help="runs of each measure the targets are taken from, as their median (default 3)")
+    bench.add_argument("--priming-rate", type=float, default=4.0,
+                       help="LIDA_RATE of the realtime priming run whose largest lag is reported (default 4)")
     bench.add_argument(
         "--reliability",
         type=int,

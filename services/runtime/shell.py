@@ -41,13 +41,24 @@ from .trust import Clock, ClockWatch, Trust
 from .wiring import Wiring, wiring
 from .zenoh_session import open_session
 
-__all__ = ["Clock", "Counters", "Shell"]
+__all__ = ["Clock", "Counters", "Shell", "subscribed_keys"]
 
 HEALTH_PERIOD_S = 1.0
 STALL_WARN_S = 5.0
 END_WAIT_S = 60.0
 DRAIN_S = 0.5
 CLOCK_EVERY = 50  # ticks between realtime clock messages
+
+
+def subscribed_keys(mind: Wiring, name: str, pacing: str) -> list[str]:
+    """The `module/channel` keys `name` subscribes to in `pacing` (PROTOCOL.md section 1), sorted."""
+    wired = mind[name]
+    keys = {f"{i.module}/{i.channel}" for i in wired.inputs}
+    if pacing == "lockstep":
+        keys |= {f"{m}/watermark" for m in wired.producers}
+    elif mind.clock != name:
+        keys.add(f"{mind.clock}/clock")
+    return sorted(keys)
 
 
 @dataclass
@@ -146,12 +157,8 @@ class Shell:
 
     def _declare(self) -> None:
         s = self.session
-        keys = set(self._data)
-        if self.settings.pacing == "lockstep":
-            keys |= set(self._watermarks)
-        elif not self.is_clock:
-            keys.add(self._clock_key)
-        self._subscribers = [s.declare_subscriber(key, self._on_sample) for key in sorted(keys)]
+        keys = [f"{self.settings.prefix}/{key}" for key in subscribed_keys(self.mind, self.name, self.settings.pacing)]
+        self._subscribers = [s.declare_subscriber(key, self._on_sample) for key in keys]
         channels = [*self.wiring.publishes, "watermark", "manifest", "health"]
         if self.is_clock:
             channels.append("clock")

@@ -50,7 +50,7 @@ from typing import Any
 
 from services.runtime import Core, Inputs, ModuleParams, Outputs
 
-from .estimation import EstimationParams, Estimator, eta, load_motion
+from .estimation import EstimationParams, Estimator, eta, kalman_filter_class, load_motion
 from .kinematics import MOVES, STEP, Arm, Pose, move
 from .learning import Learner, LearningParams
 from .memory import SensoryMotorMemory
@@ -161,6 +161,8 @@ class SmsCore(Core):
         params.check()
         super().__init__(params, seed)
         self.arm = Arm(params.arm1, params.arm2)
+        if params.estimation.kind != "none":
+            kalman_filter_class()  # imported at start-up, not at the first lift; only estimating scenarios pay
         self.home: Pose = tuple(params.home)  # type: ignore[assignment]
         self.memory = SensoryMotorMemory(":memory:" if store_dir is None else Path(store_dir) / params.memory)
         self.networks: dict[str, Network] = {}

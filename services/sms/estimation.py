@@ -10,7 +10,10 @@ The estimated state is the arm's joints 1-3 (rad). Each SMS step:
   sensed joints; P = (1 - K) P. eta is the learning rate that the memory of errors gives
   (``eta`` below, Eq. 17-18); it is 1 in a plain Kalman filter.
 
-The filter itself is filterpy's ``KalmanFilter``; eta is applied to the correction it makes:
+The filter itself is filterpy's ``KalmanFilter``, imported only by a core that estimates
+(``kind`` "kalman" or "memory"): filterpy pulls in scipy.stats, half a second of start-up that
+the grip, push and priming SMS, and every rejoin of theirs, need not pay. eta is applied to the
+correction it makes:
 after ``update(z)`` has set x to x- + K (z - x-) (and P to (I - K) P (I - K)' + K R K', equal to
 Eq. 16's (1 - K) P for this gain), x is set to x- + eta (x - x-). So K and P follow Eq. 14 and 16
 with the gain unscaled, and only the state moves by eta times the correction (Eq. 19).
@@ -25,11 +28,12 @@ real mass is what makes it err, one way for a heavier object and the other for a
 
 from __future__ import annotations
 
+import importlib
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from .kinematics import Arm, Pose
 
@@ -94,41 +98,54 @@ def load_motion(arm: Arm, pose: Pose, mass: float, gains: tuple[float, float, fl
     return dt * torques / np.asarray(gains, dtype=float)
 
 
+def kalman_filter_class() -> Any:
+    """filterpy's KalmanFilter, imported on first use (see the module docstring)."""
+    return importlib.import_module("filterpy.kalman").KalmanFilter
+
+
 class Estimator:
-    """One plan's estimate of the joints: filterpy's Kalman filter with eta on the correction."""
+    """One plan's estimate of the joints: filterpy's Kalman filter with eta on the correction.
+
+    With ``kind = "none"`` there is no filter: the state is dead-reckoned from the commands alone.
+    """
 
     def __init__(self, params: EstimationParams, start: Pose, eta_value: float = 1.0) -> None:
         """Start at the sensed joints `start`; eta is fixed for the plan (read once, line 1199)."""
         self.params = params
         self.eta = float(eta_value) if params.kind == "memory" else 1.0
-        self.kf = KalmanFilter(dim_x=3, dim_z=3, dim_u=3)
-        self.kf.x = np.asarray(start, dtype=float).reshape(3, 1)
-        self.kf.F = np.eye(3)  # A
-        self.kf.B = np.eye(3)  # B
-        self.kf.H = np.eye(3)  # C
-        self.kf.P = np.eye(3) * params.initial_uncertainty**2
-        self.kf.Q = np.eye(3) * params.model_noise**2
-        self.kf.R = np.eye(3) * params.sensor_noise**2
+        self.x = np.asarray(start, dtype=float).reshape(3, 1)
+        self.kf: Any = None
+        if params.kind != "none":
+            self.kf = kalman_filter_class()(dim_x=3, dim_z=3, dim_u=3)
+            self.kf.x = self.x
+            self.kf.F = np.eye(3)  # A
+            self.kf.B = np.eye(3)  # B
+            self.kf.H = np.eye(3)  # C
+            self.kf.P = np.eye(3) * params.initial_uncertainty**2
+            self.kf.Q = np.eye(3) * params.model_noise**2
+            self.kf.R = np.eye(3) * params.sensor_noise**2
         self.fifo = np.zeros(3)  # the efference copy waiting one step
         self.predicted = self.state
 
     @property
     def state(self) -> Pose:
         """The current estimate of joints 1-3."""
-        x = self.kf.x.ravel()
+        x = (self.x if self.kf is None else self.kf.x).ravel()
         return (float(x[0]), float(x[1]), float(x[2]))
 
     @property
     def gain(self) -> tuple[float, float, float]:
-        """The Kalman gain's diagonal at the last correction (Eq. 14)."""
-        k = np.diag(self.kf.K) if self.kf.K.shape == (3, 3) else np.zeros(3)
+        """The Kalman gain's diagonal at the last correction (Eq. 14); zeros without a filter."""
+        if self.kf is None or self.kf.K.shape != (3, 3):
+            return (0.0, 0.0, 0.0)
+        k = np.diag(self.kf.K)
         return (float(k[0]), float(k[1]), float(k[2]))
 
     def step(self, sensed: Pose | None, load: np.ndarray | None = None) -> Pose:
         """Predict from the delayed efference copy (plus the believed load), correct from `sensed`."""
         u = self.fifo + (0.0 if load is None else load)
-        if self.params.kind == "none":
-            self.kf.x = self.kf.x + u.reshape(3, 1)  # dead reckoning: the commands alone
+        if self.kf is None:
+            self.x = self.x + u.reshape(3, 1)  # dead reckoning: the commands alone
             self.predicted = self.state
             return self.state
         self.kf.predict(u=u.reshape(3, 1))  # Eq. 12-13

@@ -190,3 +190,25 @@ def test_the_sms_lifts_from_its_estimate_stops_and_remembers_the_error(tmp_path)
     again = lift_sms(tmp_path)  # a new process: the memory survived, and sets eta for the next lift
     again.step(2, {"dorsal": [frame(0, joints)], "behavior": [behavior("lift")]})
     assert again.running("lift").eta == pytest.approx(eta(1, 0))
+
+
+def test_only_a_core_that_estimates_imports_the_kalman_filter():
+    """filterpy (and scipy.stats under it) costs half a second of start-up: a grip SMS, which
+    dead-reckons, never imports it; a lift SMS does, when it is built, not at its first lift."""
+    import subprocess
+    import sys
+
+    from services.runtime.paths import ROOT
+
+    code = (
+        "import sys\n"
+        "from services.runtime.declarations import build, read\n"
+        "from services.sms.core import SmsCore\n"
+        "from services.runtime.paths import ROOT\n"
+        "for scenario in ('grip', 'lift'):\n"
+        "    table = read(ROOT / 'scenarios' / f'{scenario}.toml').get('sms', {})\n"
+        "    SmsCore(build(SmsCore.Params, table, scenario, 'sms'), 0)\n"
+        "    print(scenario, 'filterpy' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    assert out.split("\n")[:2] == ["grip False", "lift True"], out

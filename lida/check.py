@@ -9,7 +9,7 @@ from services.runtime.declarations import DeclarationError, section
 from services.runtime.paths import ROOT, SCENARIOS, WIRING
 from services.runtime.schemas import registry
 from services.runtime.settings import Settings
-from services.runtime.wiring import WiringError, load
+from services.runtime.wiring import RUNTIME_CHANNELS, WiringError, load
 from services.runtime.zenoh_session import mesh_ports
 
 
@@ -40,7 +40,7 @@ def check(scenario: str, procfile: Path = ROOT / "Procfile", mind_path: Path = W
     for name in names:
         if name not in mind.processes:
             problems.append(f"{procfile}: process {name!r} is not in mind.toml")
-    used = {"watermark", "manifest", "health", "clock"}
+    used = {*RUNTIME_CHANNELS.values(), "clock"}
     for module in mind.modules.values():
         used |= set(module.publishes.values())
     problems += [f"schemas/{n}.json: no channel uses this schema" for n in schemas.names() if n not in used]

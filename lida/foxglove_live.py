@@ -29,6 +29,7 @@ from services.runtime import declarations
 from services.runtime.envelope import DecodeError, Message, decode
 from services.runtime.schemas import registry
 from services.runtime.settings import Settings, SettingsError, from_env
+from services.runtime.step import Expander
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import open_watcher
 
@@ -80,6 +81,7 @@ class Bridge:
         self.lock = threading.Lock()  # zenoh calls back from its own threads; MuJoCo's pose is not reentrant
         self.counts: dict[str, int] = {}
         self.invalid = 0
+        self.expander: Expander | None = None  # step messages go out as the channels they carry, as recorded
 
     def on_sample(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -89,7 +91,10 @@ class Bridge:
             self.invalid += 1
             return
         with self.lock:
-            self.forward(message)
+            if self.expander is None:
+                self.expander = Expander(key.rsplit("/", 2)[0])
+            for each in self.expander.view(message):
+                self.forward(each)
 
     def forward(self, message: Message) -> None:
         tick = message.tick

@@ -374,9 +374,11 @@ class Feed:
         import zenoh
 
         from services.runtime.envelope import decode
+        from services.runtime.step import Expander
         from services.runtime.zenoh_session import open_watcher
 
         self._decode = decode
+        self._expander = Expander(settings.prefix)  # step messages are folded as the channels they carry
         self.state = state
         self.session = open_watcher(settings, "lida-top", processes)
         self._alive = zenoh.SampleKind.PUT
@@ -389,7 +391,8 @@ class Feed:
         at = time.monotonic()
         key = str(sample.key_expr)
         with contextlib.suppress(Exception):  # a message that does not decode is not shown
-            self.state.fold(self._decode(sample.payload.to_bytes(), key), at)
+            for message in self._expander.view(self._decode(sample.payload.to_bytes(), key)):
+                self.state.fold(message, at)
 
     def _on_token(self, sample) -> None:  # noqa: ANN001 - zenoh.Sample
         self.state.token_key(str(sample.key_expr), sample.kind == self._alive, time.monotonic())
@@ -403,11 +406,12 @@ class Feed:
 
 
 def subscriptions(prefix: str, mind) -> list[str]:  # noqa: ANN001 - wiring.Wiring
-    """The keys `lida top` listens to: every health, and the channels whose schema it shows (not the rest of
-    lida/<agent>/**: the sensor frames and features it would only throw away)."""
+    """The keys `lida top` listens to: every health, and the step messages of the modules that publish a
+    schema it shows (not the rest of lida/<agent>/**: the sensory memory's features it would only throw away)."""
     keys = [f"{prefix}/*/health", f"{prefix}/{mind.clock}/clock"]
     for module in mind.modules.values():
-        keys += [f"{prefix}/{module.name}/{channel}" for channel, schema in module.publishes.items() if schema in SHOWN]
+        if any(schema in SHOWN for schema in module.publishes.values()):
+            keys.append(f"{prefix}/{module.name}/step")
     return keys
 
 

@@ -26,6 +26,7 @@ import zenoh
 from services.runtime import declarations
 from services.runtime.paths import ROOT
 from services.runtime.settings import Settings, SettingsError, from_env
+from services.runtime.step import PROTOCOL
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import SessionError, open_session
 
@@ -99,6 +100,7 @@ def run_metadata(settings: Settings) -> dict[str, dict[str, str]]:
     """
     run = {
         "agent": settings.agent,
+        "protocol": str(PROTOCOL),
         "scenario": settings.scenario,
         "pacing": settings.pacing,
         "seed": str(settings.seed),

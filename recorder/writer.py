@@ -1,7 +1,11 @@
-"""Write the mind's traffic into one MCAP file, exactly as it went over the wire.
+"""Write the mind's traffic into one MCAP file, one channel per key.
 
 Payloads are stored as received (msgpack envelopes) so a replay feeds modules the
-very bytes they saw live. Each key is one channel; each message type is one
+very bytes they saw live; a step message (protocol 2: a module step's outputs, consumed
+lists and promise in one message) is stored as the per-channel messages it carries
+(`services.runtime.step.Expander`: each output on its channel's key, with the seq and body
+it was sent with, manifests and watermarks on theirs), so a recording reads the same
+whichever protocol made it. Each key is one channel; each message type is one
 ``jsonschema`` schema record (the registry's composed schema), so generic MCAP tools
 know the shape of every message. Chunks are zstd-compressed and reach the operating
 system as soon as they are complete: a recorder killed with SIGKILL loses at most the
@@ -24,8 +28,9 @@ from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 from msgpack import unpackb
 
-from services.runtime.envelope import ENVELOPE_FIELDS, DecodeError, decode
+from services.runtime.envelope import ENVELOPE_FIELDS, DecodeError, decode, encode
 from services.runtime.schemas import Registry, registry
+from services.runtime.step import STEP, Expander
 
 from .stats import KeyStats, tick_text
 
@@ -175,6 +180,7 @@ class RecordingWriter:
         self.dropped = 0
         self._chunk_started: int | None = None
         self._closed = False
+        self._expander: Expander | None = None
         for name, data in (metadata or {}).items():
             self._mcap.add_metadata(name, {str(k): str(v) for k, v in data.items()})
 
@@ -196,6 +202,8 @@ class RecordingWriter:
             stats.undecodable += 1
             return False
         schema, seq, tick = envelope
+        if schema == STEP and key.endswith(f"/{STEP}") and self._write_step(key, payload, log_time_ns, stats):
+            return True
         channel_id = self._channels.get(key) or self._open_channel(key, schema, stats)
         if schema != stats.schema:
             stats.mismatched += 1
@@ -215,6 +223,26 @@ class RecordingWriter:
             self._chunk_started = log_time_ns
         elif log_time_ns - self._chunk_started >= self._chunk_age_ns:
             self.flush()
+        return True
+
+    def _write_step(self, key: str, payload: bytes, log_time_ns: int, stats: KeyStats) -> bool:
+        """Store a step message as the messages it carries; False if it does not fit the step schema.
+
+        The step key itself gets no channel: its seqs are counted (a lost step message is a gap there,
+        and in its data channels' seqs; a process started again shows as a restart there and on its data
+        channels). The manifests and watermarks it carries are numbered on, across incarnations: a forged
+        seq 0 must not make them look restarted.
+        """
+        message = decode(payload, key)
+        if self._schemas[STEP].errors(message) is not None:
+            return False  # stored as it came, on its own key
+        if self._expander is None:
+            self._expander = Expander(key.rsplit("/", 2)[0])
+        stats.schema = STEP
+        stats.observe(message.seq, message.tick)
+        versions = self._schemas["manifest"].version, self._schemas["watermark"].version
+        for carried in self._expander.expand(message, *versions):
+            self.write(carried.key, encode(carried), log_time_ns)
         return True
 
     def flush_if_due(self, now_ns: int | None = None) -> None:

@@ -15,6 +15,7 @@ from typing import Any
 from recorder.replay import Recording, _diff, replay_recording
 from services.runtime.envelope import DecodeError, Message, decode
 from services.runtime.schemas import registry
+from services.runtime.step import STEP, Expander
 from services.runtime.trust import HORIZON
 
 from .plan import Plan
@@ -47,31 +48,48 @@ class Heard:
 
 def hear(plan: Plan, captured: list[Captured]) -> Heard:
     """Decode and validate every captured message; keys, envelopes and schemas that are wrong are problems."""
-    channels = {*plan.mind[plan.module].publishes, "watermark", "manifest", "health"}
+    channels = {STEP, "health"}
     if plan.is_clock:
         channels.add("clock")
     by_channel: dict[str, list[tuple[float, Message]]] = defaultdict(list)
     problems: list[str] = []
     prefix = f"{plan.prefix}/{plan.module}/"
+    expander = Expander(plan.prefix)
     for item in captured:
         channel = item.key[len(prefix) :] if item.key.startswith(prefix) else item.key
         if channel not in channels:
-            problems.append(f"{item.key}: not a channel of {plan.module} (mind.toml publishes {sorted(channels)})")
+            problems.append(f"{item.key}: not a key of {plan.module} (protocol 2 publishes {sorted(channels)})")
             continue
         try:
             message = decode(item.payload, item.key)
         except DecodeError as exc:
             problems.append(f"{item.key}: {exc}")
             continue
-        schema = registry()[plan.mind.schema_of(plan.module, channel)]
-        reason = schema.errors(message)
-        if reason is not None:
-            problems.append(f"{item.key} seq {message.seq} (tick {message.tick}): {reason}")
-        elif message.src != plan.module:
-            problems.append(f"{item.key} seq {message.seq}: src {message.src!r}, expected {plan.module!r}")
-        else:
+        if _fits(plan, channel, message, problems):
             by_channel[channel].append((item.at, message))
+            if channel == STEP:  # and what it carries, as the recording holds it
+                for carried in expander.expand(message):
+                    name = carried.key[len(prefix) :]
+                    published = sorted(plan.mind[plan.module].publishes)
+                    if name not in (*published, "manifest", "watermark"):
+                        problems.append(f"{item.key} seq {message.seq}: an output on {name!r}, not a channel of "
+                                        f"{plan.module} (mind.toml publishes {published})")
+                    elif _fits(plan, name, carried, problems):
+                        by_channel[name].append((item.at, carried))
     return Heard(dict(by_channel), problems)
+
+
+def _fits(plan: Plan, channel: str, message: Message, problems: list[str]) -> bool:
+    """True if `message` fits its channel's schema and comes from the candidate; else a problem noted."""
+    schema = registry()[plan.mind.schema_of(plan.module, channel)]
+    reason = schema.errors(message)
+    if reason is not None:
+        problems.append(f"{message.key} seq {message.seq} (tick {message.tick}): {reason}")
+        return False
+    if message.src != plan.module:
+        problems.append(f"{message.key} seq {message.seq}: src {message.src!r}, expected {plan.module!r}")
+        return False
+    return True
 
 
 def common(plan: Plan, run: Run, heard: Heard, alive: Liveliness) -> list[str]:
@@ -180,7 +198,8 @@ def realtime(plan: Plan, run: Run, heard: Heard) -> tuple[list[str], dict[str, A
     failures = []
     if heard.by_channel.get("watermark"):
         failures.append("watermarks in a realtime run (only lockstep has them)")
-    stepped = [m for c, ms in heard.by_channel.items() if c not in ("health", "watermark", "clock") for _, m in ms]
+    runtime = ("health", "watermark", "clock", STEP)
+    stepped = [m for c, ms in heard.by_channel.items() if c not in runtime for _, m in ms]
     off = [m for m in stepped if (m.tick - plan.phase) % plan.period]
     if off:
         schedule = f"period {plan.period}, phase {plan.phase}"

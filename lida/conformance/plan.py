@@ -17,6 +17,8 @@ from recorder.reader import Recorded, metadata, read
 from services.runtime import declarations
 from services.runtime.envelope import Message, encode
 from services.runtime.paths import ROOT
+from services.runtime.schemas import registry
+from services.runtime.step import STEP
 from services.runtime.wiring import Wiring
 from services.runtime.wiring import load as load_wiring
 
@@ -33,6 +35,7 @@ class Event:
     key: str
     payload: bytes
     message: Message
+    carried: tuple[Message, ...] = ()  # a step message's consumed data, as the candidate will take it
 
 
 @dataclass
@@ -52,6 +55,7 @@ class Plan:
     watermarks: list[Message]
     manifests: list[Message]
     promised: dict[str, int] = field(default_factory=dict)  # each producer's last watermark through, while reading
+    step_seqs: dict[str, int] = field(default_factory=dict)  # each producer's last step seq, while rebuilding
 
     @property
     def prefix(self) -> str:
@@ -72,6 +76,52 @@ class Plan:
         """The data messages (no watermarks) stamped at or before `last_tick`, by tick then arrival."""
         data = [e for e in self.inputs if not e.key.endswith("/watermark") and e.message.tick <= last_tick]
         return sorted(data, key=lambda e: e.message.tick)
+
+    def lockstep_steps(self) -> list[Event]:
+        """The producers' step messages as the wire carries them (protocol 2), rebuilt from the recording.
+
+        A producer's data since its previous watermark and that watermark make one step message,
+        released when the watermark was due.
+        """
+        held: dict[str, list[Message]] = {}
+        steps = []
+        self.step_seqs = {}
+        for event in self.inputs:
+            producer = event.message.src
+            if not event.key.endswith("/watermark"):
+                held.setdefault(producer, []).append(event.message)
+                continue
+            data, promise = held.pop(producer, []), event.message
+            tick = data[-1].tick if data else promise.tick
+            steps.append(self._step(event.gate, producer, tick, data, promise.body))
+        return steps
+
+    def realtime_steps(self, last_tick: int) -> list[Event]:
+        """The producers' data stamped at or before `last_tick` as step messages, one per producer and tick."""
+        steps: list[Event] = []
+        self.step_seqs = {}
+        for event in self.data_inputs(last_tick):
+            last = steps[-1] if steps else None
+            m = event.message
+            if last is not None and (last.message.src, last.message.tick) == (m.src, m.tick):
+                steps[-1] = self._step(m.tick, m.src, m.tick, [*last.carried, m], None, seq=last.message.seq)
+            else:
+                steps.append(self._step(m.tick, m.src, m.tick, [m], None))
+        return steps
+
+    def _step(self, gate: int, producer: str, tick: int, data: list[Message], promise: dict | None,
+              seq: int | None = None) -> Event:
+        if seq is None:
+            seq = self.step_seqs.get(producer, -1) + 1
+            self.step_seqs[producer] = seq
+        out = [{"channel": m.key.rsplit("/", 1)[-1], "schema": m.schema, "version": m.version, "seq": m.seq,
+                "body": m.body} for m in data]
+        body: dict[str, Any] = {"out": out, "consumed": []}
+        if promise is not None:
+            body["promise"] = promise
+        key = self.key(producer, STEP)
+        message = Message(STEP, registry()[STEP].version, producer, seq, tick, body, key)
+        return Event(gate, key, encode(message), message, tuple(data))
 
 
 def _schedule(mind: Wiring, module: str, table: dict[str, Any]) -> tuple[int, int]:

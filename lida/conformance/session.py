@@ -23,7 +23,7 @@ import msgpack
 from services.runtime.envelope import Message, encode
 from services.runtime.paths import ROOT
 
-from .plan import Plan
+from .plan import Event, Plan
 from .wire import Wire
 
 LEAD = 100  # ticks of recorded input released ahead of the candidate's promise
@@ -83,7 +83,7 @@ def _env(plan: Plan, pacing: str, ticks: int, port_base: int, folder: Path) -> d
 
 def invalid_inputs(plan: Plan) -> list[tuple[str, str, bytes]]:
     """(kind, key, payload): one of each kind of bad input, on the candidate's first consumed key."""
-    first = next((e for e in plan.inputs if not e.key.endswith("/watermark")), None)
+    first = next((e for e in plan.lockstep_steps() if e.carried), None)
     if first is None:
         return []
     key, good = first.key, first.message
@@ -104,8 +104,8 @@ def invalid_inputs(plan: Plan) -> list[tuple[str, str, bytes]]:
 
 
 def hostile_key(plan: Plan) -> str | None:
-    """The key the hostile inputs go to: the candidate's first consumed data key (as for the bad inputs)."""
-    first = next((e for e in plan.inputs if not e.key.endswith("/watermark")), None)
+    """The key the hostile inputs go to: the step key of the producer whose data comes first (as for the bad inputs)."""
+    first = next((e for e in plan.lockstep_steps() if e.carried), None)
     return first.key if first is not None else None
 
 
@@ -202,13 +202,12 @@ class Session:
             self.run.sent += 1
             self.run.invalid_sent.append(kind)
 
-    def _release(self, key: str, payload: bytes, message: Message | None = None) -> None:
-        self.wire.put(key, payload)
+    def _release(self, event: Event) -> None:
+        self.wire.put(event.key, event.payload)
         self.run.sent += 1
-        if message is not None and not key.endswith("/watermark"):
-            self.run.inputs.append(message)
-            if key == self.hostile_key and not self._hostile_done:
-                self._feed_hostile(key, message)
+        self.run.inputs += event.carried
+        if event.carried and event.key == self.hostile_key and not self._hostile_done:
+            self._feed_hostile(event.key, event.message)
 
     def _feed_hostile(self, key: str, last: Message) -> None:
         """Right after the first real message on the hostile key: messages the trust rules must drop."""
@@ -228,13 +227,12 @@ class Session:
     # ----- lockstep -------------------------------------------------------------------
     def _play_lockstep(self) -> None:
         self.run.played_at = time.monotonic()
-        pending = sorted(self.plan.inputs, key=lambda e: e.gate)
+        pending = sorted(self.plan.lockstep_steps(), key=lambda e: e.gate)
         index, last_change, seen = 0, time.monotonic(), self.wire.through
         while True:
             limit = self.wire.through + LEAD
             while index < len(pending) and pending[index].gate <= limit:
-                event = pending[index]
-                self._release(event.key, event.payload, event.message)
+                self._release(pending[index])
                 index += 1
             if self.wire.final and index == len(pending):
                 break
@@ -256,7 +254,7 @@ class Session:
     # ----- realtime -------------------------------------------------------------------
     def _play_realtime(self) -> None:
         ticks = self.run.ticks
-        events = self.plan.data_inputs(ticks)
+        events = self.plan.realtime_steps(ticks)
         self.run.played_at = time.monotonic()
         if self.plan.is_clock:
             self._follow_candidate_clock(events)
@@ -270,7 +268,7 @@ class Session:
                 self.run.clock_tick = clock_tick
                 clock_tick += CLOCK_EVERY
             while index < len(events) and events[index].message.tick <= now:
-                self._release(events[index].key, events[index].payload, events[index].message)
+                self._release(events[index])
                 index += 1
             if self._exited():
                 return
@@ -288,7 +286,7 @@ class Session:
                 tick, at, rate, every = clock
                 now = tick + min(int((time.monotonic() - at) * 1000.0 * rate), every)
                 while index < len(events) and events[index].message.tick <= now:
-                    self._release(events[index].key, events[index].payload, events[index].message)
+                    self._release(events[index])
                     index += 1
             time.sleep(0.001)
 

@@ -20,6 +20,7 @@ import zenoh
 from services.runtime.envelope import Message, encode
 from services.runtime.schemas import registry
 from services.runtime.settings import from_env
+from services.runtime.step import STEP
 from services.runtime.zenoh_session import open_session
 
 from .plan import Plan
@@ -78,13 +79,15 @@ class Wire:
         with self._lock:
             self.captured.append(Captured(time.monotonic(), key, payload))
         channel = key.rsplit("/", 1)[-1]
-        if channel in ("watermark", "clock"):
+        if channel in (STEP, "clock"):
             with contextlib.suppress(Exception):  # a broken candidate's message is judged later, not here
                 raw = msgpack.unpackb(payload, raw=False)
                 body = raw["body"]
-                if channel == "watermark":
-                    self.through = max(self.through, int(body["through"]))
-                    self.final = self.final or bool(body["final"])
+                if channel == STEP:
+                    promise = body.get("promise")
+                    if promise is not None:
+                        self.through = max(self.through, int(promise["through"]))
+                        self.final = self.final or bool(promise["final"])
                 else:
                     self.clock = (int(raw["tick"]), time.monotonic(), float(body["rate"]), int(body.get("every", 1)))
         self.changed.set()

@@ -3,8 +3,9 @@
 The shell owns everything that is not cognition. It opens the session, declares a
 subscriber per consumed key (the callback only queues), decodes and validates at the
 boundary (bad input is counted, logged once per key and reason, and dropped), drives the
-core by the pacing, publishes outputs, manifests and watermarks, keeps the liveliness
-token and the health channel, and closes cleanly on SIGTERM or SIGINT.
+core by the pacing, publishes one step message per step (its outputs, what it consumed and
+its lockstep promise; `step.py`), keeps the liveliness token and the health channel, and
+closes cleanly on SIGTERM or SIGINT.
 
 Pacings:
 - lockstep: the rule of `lockstep.Lockstep`: step t once every producer has promised
@@ -37,6 +38,7 @@ from .inbox import Inbox
 from .lockstep import Lockstep, Port, Promiser
 from .schemas import Registry, registry
 from .settings import Settings
+from .step import STEP, Outbox
 from .trust import Clock, ClockWatch, Trust
 from .wiring import Wiring, wiring
 from .zenoh_session import open_session
@@ -53,10 +55,8 @@ CLOCK_EVERY = 50  # ticks between realtime clock messages
 def subscribed_keys(mind: Wiring, name: str, pacing: str) -> list[str]:
     """The `module/channel` keys `name` subscribes to in `pacing` (PROTOCOL.md section 1), sorted."""
     wired = mind[name]
-    keys = {f"{i.module}/{i.channel}" for i in wired.inputs}
-    if pacing == "lockstep":
-        keys |= {f"{m}/watermark" for m in wired.producers}
-    elif mind.clock != name:
+    keys = {f"{m}/{STEP}" for m in wired.producers}
+    if pacing != "lockstep" and mind.clock != name:
         keys.add(f"{mind.clock}/clock")
     return sorted(keys)
 
@@ -101,9 +101,10 @@ class Shell:
         self.stopping = False
         self.lockstep = Lockstep(Port(i.module, i.channel, i.port) for i in self.wiring.inputs)
         self._logged: set[tuple[str, str]] = set()
-        self._seq: dict[str, int] = {}
-        self._data = {settings.key(i.module, i.channel): (i.module, i.channel, i.schema) for i in self.wiring.inputs}
-        self._watermarks = {settings.key(m, "watermark"): m for m in self.wiring.producers}
+        self._seq: dict[str, int] = {}  # last seq of each runtime channel (step, health, clock)
+        self._outbox = Outbox()  # what the next step message says; it holds the data channels' seqs
+        self._steps = {settings.key(m, STEP): m for m in self.wiring.producers}
+        self._consumed = {(i.module, i.channel) for i in self.wiring.inputs}
         self._done: set[str] = set()
         self._done_token: Any = None
         self._clock_key = settings.key(self.mind.clock, "clock")
@@ -159,7 +160,7 @@ class Shell:
         s = self.session
         keys = [f"{self.settings.prefix}/{key}" for key in subscribed_keys(self.mind, self.name, self.settings.pacing)]
         self._subscribers = [s.declare_subscriber(key, self._on_sample) for key in keys]
-        channels = [*self.wiring.publishes, "watermark", "manifest", "health"]
+        channels = [STEP, "health"]
         if self.is_clock:
             channels.append("clock")
         # Block rather than drop under congestion: lockstep needs every promised message, and
@@ -184,9 +185,7 @@ class Shell:
 
     def _owners(self) -> dict[str, str]:
         """Every consumed key and the module that publishes on it (rule 5: src is the key's module)."""
-        return {key: module for key, (module, _, _) in self._data.items()} | self._watermarks | {
-            self._clock_key: self.mind.clock
-        }
+        return self._steps | {self._clock_key: self.mind.clock}
 
     # ----- receiving -------------------------------------------------------------
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -219,9 +218,9 @@ class Shell:
         self._left.discard(module)
         self.log.info("%s: %s is back", self.name, module)
         if self.settings.pacing == "lockstep" and module in self._consumers:
-            made = self._promiser.again({c: self._seq.get(c, -1) for c in self.wiring.publishes})
+            made = self._promiser.again(self._data_seqs())
             if made is not None:
-                self._publish("watermark", *made)
+                self._send(*made)
 
     def _invalid(self, key: str, kind: str, reason: str) -> None:
         self.counters.invalid += 1
@@ -259,18 +258,6 @@ class Shell:
             return None
         return message
 
-    def _trusted(self, key: str, payload: bytes, schema: str) -> Message | None:
-        """The message if it is valid (section 2.1) and trusted (rules 5-7); else counted, logged once, None."""
-        message = self._valid(key, payload, schema)
-        if message is None:
-            return None
-        verdict = self.trust.check(key, message, self._reference())
-        if verdict is not None:
-            self._invalid(key, *verdict)
-            return None
-        self.trust.accept(key, message)
-        return message
-
     def _reference(self) -> int | None:
         """This module's own time, which no message may be stamped far past (rule 6); None before it has one.
 
@@ -284,24 +271,59 @@ class Shell:
         return None if now < 0 else now
 
     def _accept(self, key: str, payload: bytes) -> None:
-        if key in self._data:
-            module, channel, schema = self._data[key]
-            message = self._trusted(key, payload, schema)
-            if message is not None:
-                self._newest = max(self._newest, message.tick)
-                self.lockstep.receive(module, channel, message)
-        elif key in self._watermarks:
-            message = self._trusted(key, payload, "watermark")
-            if message is not None:
-                body = message.body
-                self._max_through = max(self._max_through, body["through"])
-                self.lockstep.promise(self._watermarks[key], body["through"], body["seqs"], body["final"])
+        if key in self._steps:
+            self._take_step(key, payload)
         elif key == self._clock_key:
             message = self._valid(key, payload, "clock")
             if message is not None:
                 self._hear_clock(key, message)
         else:
             self._invalid(key, "key", "not a key this module consumes")
+
+    def _take_step(self, key: str, payload: bytes) -> None:
+        """A producer's step message: check every output against its channel's schema, buffer the ones
+        this module consumes, then take its promise.
+
+        One message, one verdict for every receiver: an output that fails its channel's schema, or is
+        on a channel its module does not publish, makes the whole message invalid, whoever consumes it.
+        """
+        message = self._valid(key, payload, STEP)
+        if message is None:
+            return
+        module = self._steps[key]
+        publishes = self.mind[module].publishes
+        carried = []
+        for out in message.body["out"]:
+            channel = out["channel"]
+            if channel not in publishes:
+                self._invalid(key, "schema", f"body/out: {channel!r} is not a channel of {module}")
+                return
+            data = Message(out["schema"], out["version"], message.src, out["seq"], message.tick, out["body"],
+                           self.settings.key(module, channel))
+            expected = self.schemas[publishes[channel]]
+            reason = expected.errors(data)
+            if reason is not None:
+                kind = "version" if (data.schema, data.version) != (expected.name, expected.version) else "schema"
+                self._invalid(key, kind, f"{channel}: {reason}")
+                return
+            if (module, channel) in self._consumed:
+                carried.append((channel, data))
+        verdict = self._judge(key, message)
+        if verdict is not None:
+            self._invalid(key, *verdict)
+            return
+        self.trust.accept(key, message)
+        for channel, data in carried:
+            self._newest = max(self._newest, data.tick)
+            self.lockstep.receive(module, channel, data)
+        promise = message.body.get("promise")
+        if promise is not None:
+            self._max_through = max(self._max_through, promise["through"])
+            self.lockstep.promise(module, promise["through"], promise["seqs"], promise["final"])
+
+    def _judge(self, key: str, message: Message) -> tuple[str, str] | None:
+        """Rules 5-7: why a valid message cannot be trusted, or None."""
+        return self.trust.check(key, message, self._reference())
 
     def _hear_clock(self, key: str, message: Message) -> None:
         """Rule 8: follow a clock message only if the clock could have sent it (a newcomer: once confirmed)."""
@@ -346,21 +368,17 @@ class Shell:
 
     # ----- stepping --------------------------------------------------------------
     def _step(self, tick: int, inputs: Inputs) -> None:
+        """Step the core; its outputs and what it consumed wait in the outbox for the step message."""
         outputs = self.core.step(tick, inputs)
         self.counters.steps += 1
         self._last_tick = tick
         for channel, bodies in outputs.items():
             if channel not in self.wiring.publishes:
                 raise KeyError(f"{self.name} core output {channel!r} is not in mind.toml's publishes")
+            schema = self.schemas[self.wiring.publishes[channel]]
             for body in bodies:
-                self._publish(channel, tick, body)
-        if inputs:
-            consumed = [
-                {"port": port, "key": m.key, "seq": m.seq, "tick": m.tick}
-                for port, messages in inputs.items()
-                for m in messages
-            ]
-            self._publish("manifest", tick, {"consumed": consumed})
+                self._outbox.add_output(channel, schema.name, schema.version, body)
+        self._outbox.add_consumed(tick, inputs)
 
     def _publish(self, channel: str, tick: int, body: dict[str, Any]) -> None:
         seq = self._seq.get(channel, -1) + 1
@@ -370,12 +388,30 @@ class Shell:
         self._publishers[channel].put(encode(message))
         self.counters.msgs_out += 1
 
-    def _promise(self, through: int, final: bool = False) -> None:
-        """Publish a watermark if the promise moved (or on the final one)."""
-        seqs = {c: self._seq.get(c, -1) for c in self.wiring.publishes}
-        made = self._promiser.watermark(through, seqs, final)
+    def _data_seqs(self) -> dict[str, int]:
+        """The last seq published on each data channel of mind.toml (-1 before the first)."""
+        return {c: self._outbox.seqs.get(c, -1) for c in self.wiring.publishes}
+
+    def _send(self, tick: int, promise: dict[str, Any] | None = None) -> None:
+        """Publish the step message, if it has outputs or a promise to carry.
+
+        What a step consumed without publishing waits for the next step message (at most until
+        the next health): only the recorder needs it, and a message that moves nothing for its
+        consumers would cost each of them a wake-up.
+        """
+        if self._outbox.out or promise is not None:
+            self._publish(STEP, tick, self._outbox.body(promise))
+
+    def _promise(self, through: int, final: bool = False, tick: int | None = None) -> None:
+        """Send the step message, with a promise if it moved (or the final one).
+
+        `tick` is the step's tick; a promise made outside a step is stamped max(through, 0).
+        """
+        made = self._promiser.watermark(through, self._data_seqs(), final)
         if made is not None:
-            self._publish("watermark", *made)
+            self._send(made[0] if tick is None else tick, made[1])
+        elif tick is not None:
+            self._send(tick)
 
     def _past_end(self, tick: int) -> bool:
         return self.settings.ticks > 0 and tick > self.settings.ticks
@@ -398,7 +434,7 @@ class Shell:
             if not ready() and not self._wait(ready, functools.partial(self._on_stall, tick)):
                 return
             self._step(tick, self.lockstep.take(tick))
-            self._promise(self.core.next_output_tick(tick) - 1)
+            self._promise(self.core.next_output_tick(tick) - 1, tick=tick)
             tick = self.core.next_step_tick(tick)
 
     def _join_at(self, tick: int) -> int:
@@ -499,6 +535,7 @@ class Shell:
         if tick % CLOCK_EVERY == 0:
             self._publish("clock", tick, {"rate": self.settings.rate, "every": CLOCK_EVERY})
         self._step(tick, inputs)
+        self._send(tick)
 
     def _run_realtime(self) -> None:
         tick = self.core.first_tick()
@@ -517,11 +554,15 @@ class Shell:
             self.counters.skipped += (due - tick) // self.core.params.period
             self._pump(0)
             self._step(due, self.lockstep.take())
+            self._send(due)
             tick = self.core.next_step_tick(due)
 
     # ----- health ----------------------------------------------------------------
     def _publish_health(self) -> None:
         self._next_health = time.monotonic() + HEALTH_PERIOD_S
+        if self._outbox.consumed:  # what was consumed since the last step message goes out now
+            with contextlib.suppress(Exception):  # the session may already be closing
+                self._publish(STEP, max(self._last_tick, 0), self._outbox.body())
         c = self.counters
         newest = max(self._newest, self._clocks.trusted.now(time.monotonic()))
         if self.settings.ticks > 0:

@@ -17,7 +17,9 @@ from .paths import WIRING
 from .schemas import Registry, registry
 
 MODULE_KEYS = {"core", "clock", "publishes", "consumes"}
-RUNTIME_CHANNELS = {"watermark": "watermark", "manifest": "manifest", "health": "health"}
+# "step" is what goes on the wire (protocol 2); "watermark" and "manifest" are the per-channel views of it
+# that recordings hold (services/runtime/step.py), so no data channel may take those names either.
+RUNTIME_CHANNELS = {"step": "step", "watermark": "watermark", "manifest": "manifest", "health": "health"}
 
 
 class WiringError(ValueError):

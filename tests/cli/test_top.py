@@ -162,12 +162,12 @@ def test_bodies_of_an_unexpected_shape_are_shown_as_they_come_never_raised():
     assert "priming point ready tension 0.500" in state.sms()
 
 
-def test_it_listens_to_health_and_the_shown_channels_only():
+def test_it_listens_to_health_and_the_step_messages_of_the_shown_channels_only():
     keys = subscriptions("lida/a1", wiring())
     assert "lida/a1/*/health" in keys and "lida/a1/sim/clock" in keys
-    for key in ("global_workspace/broadcast", "procedural/behavior", "sms/motor", "sms/estimate", "sim/truth"):
-        assert f"lida/a1/{key}" in keys
-    assert "lida/a1/sim/sensors" not in keys and "lida/a1/sensory_memory/features" not in keys
+    for module in ("global_workspace", "procedural", "sms", "sim"):  # broadcast, behavior, motor and estimate, truth
+        assert f"lida/a1/{module}/step" in keys
+    assert "lida/a1/sensory_memory/step" not in keys  # features and dorsal: nothing lida top shows
 
 
 def test_the_snapshot_has_every_row_and_panel():

@@ -45,7 +45,7 @@ def test_a_crash_shows_the_candidates_last_words(grip_reference, tmp_path):
     done = conformance("sensory_memory", grip_reference, tmp_path, sys.executable, "-m",
                        "tests.support.broken_module", "sensory_memory", "crash-on-bad-input", pacing="realtime")
     assert done.returncode == 1
-    assert "RuntimeError: cannot handle decode on lida/a1/sim/sensors" in done.stdout
+    assert "RuntimeError: cannot handle decode on lida/a1/sim/step" in done.stdout
     # It dies on the first bad input, before or just after its first health: either way that is said.
     assert "no health message" in done.stdout or "health counts 0 invalid messages; it was sent" in done.stdout
 

@@ -106,8 +106,8 @@ def _attack(peer: HostilePeer, prefix: str, clock_key: str) -> None:
 
 
 def _consumed(mind: Wiring, module: str, prefix: str, clock_key: str) -> set[str]:
-    """The keys `module` subscribes to in realtime: its inputs, and the clock unless it is the clock."""
-    keys = {f"{prefix}/{i.module}/{i.channel}" for i in mind[module].inputs}
+    """The keys `module` subscribes to in realtime: its producers' step keys, and the clock unless it is the clock."""
+    keys = {f"{prefix}/{producer}/step" for producer in mind[module].producers}
     if module != mind.clock:
         keys.add(clock_key)
     return keys
@@ -173,7 +173,7 @@ def test_a_hostile_peer_cannot_hijack_a_realtime_mind(tmp_path):
             peer.close()
     output = log.read_text(errors="replace")
     records = list(read(recording))
-    forged = {s.signature for s in peer.sent if s.kind != "seq" or s.what != "a copy of a real message"}
+    forged = {sig for s in peer.sent if s.kind != "seq" or s.what != "a copy of a real message" for sig in s.signatures}
     copies = Counter(s.signature for s in peer.sent if s.what == "a copy of a real message")
 
     def real(r: Recorded) -> bool:

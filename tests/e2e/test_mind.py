@@ -54,9 +54,10 @@ def test_every_recorded_message_fits_its_schema_and_no_schema_is_unused(lockstep
     for m in lockstep_runs[0].messages():
         assert schemas[m.schema].errors(m) is None, (m.key, schemas[m.schema].errors(m))
         seen.add(m.schema)
-    runtime = {"watermark", "manifest", "health", "clock"}
+    runtime = {"watermark", "manifest", "health", "clock"}  # and "step", which recordings hold as what it carries
     used = runtime | {s for mod in wiring().modules.values() for s in mod.publishes.values()}
-    assert set(schemas.names()) == used
+    assert set(schemas.names()) == used | {"step"}
+    assert "step" not in seen
     assert seen >= {"sensor_frame", "ground_truth", "features", "dorsal", "percept", "situation", "broadcast",
                     "behavior", "motor_commands", "watermark", "manifest", "health"}
 

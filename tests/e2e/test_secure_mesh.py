@@ -36,6 +36,7 @@ import zenoh
 
 from recorder.reader import finished, metadata, read
 from services.runtime.envelope import Message, decode, encode
+from services.runtime.step import Expander
 from services.runtime.zenoh_session import free_port_base
 from tests.support.procs import ROOT, stop_gently
 
@@ -61,6 +62,7 @@ def _key(module: str, channel: str) -> str:
 
 
 CLOCK, MOTOR, SENSORS = _key("sim", "clock"), _key("sms", "motor"), _key("sim", "sensors")
+SIM_STEP = _key("sim", "step")  # the sensors travel in the simulator's step messages
 FORGED = {
     CLOCK: encode(Message("clock", 1, "sim", 10**9, FORGED_TICK, {"rate": 1.0, "every": 50})),
     MOTOR: encode(
@@ -260,7 +262,7 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
         procs["world"] = _start(
             [HONCHO, "start", "sim", "recorder"], tmp_path / "world.log", ZENOH_CONFIG=str(client_a), **run
         )
-        if observer.wait(lambda: any(k == SENSORS for k, _ in observer.samples), RUN_TIMEOUT_S):
+        if observer.wait(lambda: any(k == SIM_STEP for k, _ in observer.samples), RUN_TIMEOUT_S):
             observer.start_attack()
             with contextlib.suppress(subprocess.TimeoutExpired):
                 world_rc = procs["world"].wait(RUN_TIMEOUT_S)
@@ -295,7 +297,7 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     # Strangers are refused at the handshake: the session does not open.
     assert all(refusals.values()), f"{refusals}\n{logs}"
 
-    assert observer.received(SENSORS), f"the observer never received the simulator's sensors\n{logs}"
+    assert observer.received(SIM_STEP), f"the observer never received the simulator's sensors\n{logs}"
 
     # The mind ran, over the two routers, to its end, and the recording is complete.
     assert world_rc == 0, f"the simulator's host did not finish on its own (rc {world_rc})\n{logs}"
@@ -333,7 +335,8 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     assert "intruder" not in tokens and set(COGNITIVE) <= set(tokens), tokens
 
     # The observer received the mind's messages and tokens.
-    seen = [decode(p, SENSORS).seq for p in observer.received(SENSORS)]
+    expander = Expander(f"lida/{AGENT}")
+    seen = [m.seq for p in observer.received(SIM_STEP) for m in expander.view(decode(p, SIM_STEP)) if m.key == SENSORS]
     assert seen == [m.seq for m in by_key[SENSORS]], "the observer's sensors differ from the recording's"
     assert set(COGNITIVE) | {"sim", "recorder"} <= observer.tokens, observer.tokens
     assert observer.attempts > 0

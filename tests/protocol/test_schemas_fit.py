@@ -20,6 +20,7 @@ from services.runtime.paths import SCENARIOS, SCHEMAS
 from services.runtime.schemas import registry
 from services.runtime.settings import from_env
 from services.runtime.shell import Shell
+from services.runtime.step import Expander
 from services.runtime.wiring import wiring
 
 # Each scenario long enough for its first behaviors to reach the SMS (and the sim's trials to start).
@@ -62,19 +63,24 @@ class Publisher:
         self.sent.append((self.channel, payload))
 
 
+def _src(payload: bytes) -> str:
+    return decode(payload).src
+
+
 def _shell(module: str, sent: list[tuple[str, bytes]], **env: str) -> Shell:
     settings = from_env(env)
     core_cls = wiring()[module].core_class()
     core = core_cls(section(SCENARIOS / "grip.toml", module, core_cls.Params), module_seed(0, module))
     shell = Shell(module, core, settings, wiring(), registry(), required=[])
     shell._publishers = defaultdict(lambda: None)  # type: ignore[assignment]
-    for channel in [*wiring()[module].publishes, "watermark", "manifest", "health", "clock"]:
+    for channel in ["step", "health", "clock"]:
         shell._publishers[channel] = Publisher(sent, channel)  # type: ignore[assignment]
     return shell
 
 
 def test_the_runtime_channels_fit_their_schemas():
-    """Watermarks (first, moved, final), manifests, health and the clock as the shell builds them."""
+    """Step messages (and the watermarks and manifests they carry: first, moved, final), health and the
+    clock as the shell builds them."""
     frames = [
         m
         for m in InProcessMind.build(wiring(), read(SCENARIOS / "grip.toml"), seed=0).run(30)
@@ -86,7 +92,7 @@ def test_the_runtime_channels_fit_their_schemas():
     for frame in frames:
         tick = frame.tick + 1
         shell._step(tick, {"frame": [frame]})
-        shell._promise(shell.core.next_output_tick(tick) - 1)
+        shell._promise(shell.core.next_output_tick(tick) - 1, tick=tick)
     shell._promise(30, final=True)
     shell._publish_health()
     clock: list[tuple[str, bytes]] = []
@@ -95,10 +101,16 @@ def test_the_runtime_channels_fit_their_schemas():
         sim._clock_step(tick, {})
     sim._publish_health()
     schemas, seen = registry(), defaultdict(list)
+    expander = Expander("lida/a1")
     for channel, payload in [*sent, *clock]:
-        m = decode(payload)
+        m = decode(payload, f"lida/a1/{_src(payload)}/{channel}")
         assert schemas[wiring().schema_of(m.src, channel)].errors(m) is None, (channel, m)
         seen[(m.src, channel)].append(m)
+        for carried in expander.view(m) if channel == "step" else []:
+            carried_channel = carried.key.rsplit("/", 1)[-1]
+            assert schemas[wiring().schema_of(m.src, carried_channel)].errors(carried) is None, carried
+            seen[(m.src, carried_channel)].append(carried)
+    assert len(seen[("sensory_memory", "step")]) == 5  # the first promise, three steps, the final promise
     for (src, channel), messages in seen.items():
         assert [m.seq for m in messages] == list(range(len(messages))), (src, channel)
     watermarks = [m.body for m in seen[("sensory_memory", "watermark")]]

@@ -31,10 +31,12 @@ TICKS = 1_000_000  # far more than the test lasts: the mind is still running whe
 REPEAT = 4  # each kind of garbage is sent this many times on each key
 WARNING = re.compile(r"dropped invalid message on (\S+) \((\w+)\)")
 
-# Per schema: a body that fits it (sent with a wrong version) and one that does not.
+# Per schema: a body that fits it (sent with a wrong version) and one that does not. The bad step message
+# fits the step schema but carries an output that fails its channel's schema (features).
+BAD_OUT = {"channel": "out", "schema": "features", "version": 1, "seq": 0, "body": {"features": {"n": "one"}}}
 BODIES = {
-    "features": ({"features": {"n": 1.0}}, {"features": {"n": "one"}}),
-    "watermark": ({"through": -1, "seqs": {}, "final": False}, {"through": "soon", "seqs": {}, "final": False}),
+    "step": ({"out": [], "consumed": [], "promise": {"through": -1, "seqs": {}, "final": False}},
+             {"out": [BAD_OUT], "consumed": []}),
     "clock": ({"rate": 1.0}, {"rate": 0}),
 }
 
@@ -104,10 +106,8 @@ class ToyRun:
 def test_garbage_is_counted_logged_once_and_dropped(tmp_path, pacing):
     with running_toy(tmp_path, pacing) as run:
         settings, listener, procs = run.settings, run.listener, run.procs
-        targets = {settings.key("tick", "out"): "features"}
-        if pacing == "lockstep":
-            targets[settings.key("tick", "watermark")] = "watermark"  # echo waits on its producer's promise
-        else:
+        targets = {settings.key("tick", "step"): "step"}  # the tick module's outputs and promise
+        if pacing == "realtime":
             targets[settings.key("tick", "clock")] = "clock"  # echo steps as the clock passes its ticks
         before_out = max(ticks_of(listener, "/tick/out", "tick"))
         before_echo = max(ticks_of(listener, "/echo/echo", "echo"))
@@ -155,21 +155,21 @@ def test_garbage_is_counted_logged_once_and_dropped(tmp_path, pacing):
     assert warned == {pair: 1 for pair in sent}, texts["echo"]
     assert all(count >= 2 for count in sent.values())
     assert "Traceback" not in texts["echo"] and "Traceback" not in texts["tick"]
-    # the tick module watches its own watermark key in lockstep: it, too, warns once per kind at most
+    # the tick module consumes the echo's step messages: it, too, warns once per kind at most
     assert all(count == 1 for count in Counter(WARNING.findall(texts["tick"])).values()), texts["tick"]
 
 
 def deeply_nested(depth: int) -> bytes:
     """A valid ~1 KB envelope whose body nests `depth` arrays: msgpack decodes it (its limit is 1024)."""
     p = msgpack.packb
-    fields = ("schema", "features", "version", 1, "src", "intruder", "seq", 0, "tick", 0)
+    fields = ("schema", "step", "version", 1, "src", "intruder", "seq", 0, "tick", 0)
     head = b"\x86" + b"".join(p(x) for x in fields)
-    return head + p("body") + b"\x81" + p("features") + b"\x81" + p("n") + b"\x91" * depth + p(1.0)
+    return head + p("body") + b"\x82" + p("consumed") + b"\x90" + p("out") + b"\x91" * depth + p(1.0)
 
 
 def test_a_deeply_nested_body_is_dropped_not_fatal(tmp_path):
     with running_toy(tmp_path, "lockstep") as run:
-        run.put(run.settings.key("tick", "out"), deeply_nested(1000))
+        run.put(run.settings.key("tick", "step"), deeply_nested(1000))
         echo = run.procs[0]
 
         def counted() -> bool:
@@ -179,4 +179,4 @@ def test_a_deeply_nested_body_is_dropped_not_fatal(tmp_path):
         assert echo.poll() is None, run.text("echo")[-600:]
         assert counted()
     assert run.codes == [0, 0]
-    assert WARNING.findall(run.text("echo")) == [(run.settings.key("tick", "out"), "schema")]
+    assert WARNING.findall(run.text("echo")) == [(run.settings.key("tick", "step"), "schema")]

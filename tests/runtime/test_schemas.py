@@ -25,6 +25,7 @@ MINIMAL = {
     "clock": {"rate": 1.0},
     "watermark": {"through": -1, "seqs": {}, "final": False},
     "manifest": {"consumed": []},
+    "step": {"out": [], "consumed": []},
     "health": {
         "pacing": "lockstep", "tick": -1, "steps": 0, "msgs_in": 0, "msgs_out": 0, "invalid": 0, "dropped": 0,
         "tick_lag": 0,
@@ -51,6 +52,11 @@ FULL = {
     "clock": {"rate": 4},
     "watermark": {"through": 99, "seqs": {"out": 3, "echo": -1}, "final": True},
     "manifest": {"consumed": [{"port": "ticks", "key": "lida/a1/tick/out", "seq": 0, "tick": 0}]},
+    "step": {
+        "out": [{"channel": "out", "schema": "features", "version": 1, "seq": 3, "body": {"features": {"n": 1.0}}}],
+        "consumed": [{"tick": 5, "inputs": [{"port": "ticks", "key": "lida/a1/tick/out", "seq": 0, "tick": 0}]}],
+        "promise": {"through": 99, "seqs": {"out": 3}, "final": False},
+    },
     "health": {**MINIMAL["health"], "pacing": "realtime", "tick": 10, "tick_lag": -2, "wait_ms": 1.5},
     "motor_commands": {"commands": [{"motor": "joint1", "value": 0.1}], "plan": "grip", "module": "descend"},
     "learning": {
@@ -97,6 +103,8 @@ BAD = {
     "clock": ({"rate": 0}, "body/rate"),
     "watermark": ({"through": -2, "seqs": {}, "final": False}, "body/through"),
     "manifest": ({"consumed": [{"port": "p", "key": "k", "seq": -1, "tick": 0}]}, "body/consumed/0/seq"),
+    "step": ({"out": [{"channel": "", "schema": "features", "version": 1, "seq": 0, "body": {}}], "consumed": []},
+             "body/out/0/channel"),
     "health": ({**MINIMAL["health"], "pacing": "sometimes"}, "body/pacing"),
     "motor_commands": ({"commands": [{"motor": "joint1", "value": "fast"}]}, "body/commands/0/value"),
     "learning": ({"plan": "push", "mode": "greedy", "beta": 0.5, "cued": False, "choices": [], "updates": []},
@@ -213,7 +221,7 @@ def test_every_schema_is_used_by_the_mind_or_the_runtime():
     mind = load(WIRING)
     used = {schema for module in mind.modules.values() for schema in module.publishes.values()}
     runtime = {*RUNTIME_CHANNELS.values(), "clock"}
-    assert runtime == {"watermark", "manifest", "health", "clock"}
+    assert runtime == {"step", "watermark", "manifest", "health", "clock"}
     assert set(registry().names()) == used | runtime
     assert not used & runtime
 

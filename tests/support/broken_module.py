@@ -14,11 +14,12 @@ from typing import Any
 from services.runtime import service
 from services.runtime.envelope import Message
 from services.runtime.shell import Shell
+from services.runtime.step import STEP
 from services.runtime.trust import clock_of
 from services.runtime.wiring import wiring
 
 FAULTS = {
-    "missing-watermark": "the third watermark is never published",
+    "missing-watermark": "the third promise is never published",
     "wrong-seq": "the fifth data message skips a seq",
     "late-output": "data outputs are stamped one tick late",
     "crash-on-bad-input": "the first invalid message kills the process",
@@ -34,31 +35,40 @@ class BrokenShell(Shell):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._watermarks_published = 0
+        self._promises_published = 0
         self._data_published = 0
 
     def _publish(self, channel: str, tick: int, body: dict[str, Any]) -> None:
-        if channel == "watermark":
-            self._watermarks_published += 1
-            if self.fault == "missing-watermark" and self._watermarks_published == 3:
-                return
-        if channel in self.wiring.publishes:
-            self._data_published += 1
-            if self.fault == "wrong-seq" and self._data_published == 5:
-                self._seq[channel] = self._seq.get(channel, -1) + 1
-            if self.fault == "late-output":
+        if channel == STEP:
+            if "promise" in body:
+                self._promises_published += 1
+                if self.fault == "missing-watermark" and self._promises_published == 3:
+                    del body["promise"]
+                    if not body["out"]:
+                        return
+            self._skip_a_seq(body["out"])
+            if self.fault == "late-output" and body["out"]:
                 tick += 1
         super()._publish(channel, tick, body)
+
+    def _skip_a_seq(self, outputs: list[dict[str, Any]]) -> None:
+        """wrong-seq: the fifth data output, and every later one of its channel, one seq further on."""
+        skipped = None
+        for out in outputs:
+            self._data_published += 1
+            if self.fault == "wrong-seq" and self._data_published == 5:
+                skipped = out["channel"]
+                self._outbox.seqs[skipped] += 1
+            if out["channel"] == skipped:
+                out["seq"] += 1
 
     def _invalid(self, key: str, kind: str, reason: str) -> None:
         if self.fault == "crash-on-bad-input":
             raise RuntimeError(f"cannot handle {kind} on {key}: {reason}")
         super()._invalid(key, kind, reason)
 
-    def _trusted(self, key: str, payload: bytes, schema: str) -> Message | None:
-        if self.fault == "trusting":
-            return self._valid(key, payload, schema)
-        return super()._trusted(key, payload, schema)
+    def _judge(self, key: str, message: Message) -> tuple[str, str] | None:
+        return None if self.fault == "trusting" else super()._judge(key, message)
 
     def _hear_clock(self, key: str, message: Message) -> None:
         if self.fault != "trusting":

@@ -6,6 +6,10 @@ mind neither waits for it nor sees it leave. It subscribes to `lida/<agent>/**` 
 real messages of each key (the last one, the largest seq), and every forgery it sends is kept in
 `sent` (key, kind, the envelope's src, seq and tick) so a test can say how many messages each
 module should have dropped (PROTOCOL.md sections 2.1 and 2.3).
+
+A data channel travels inside its module's step messages (protocol 2): the peer learns each
+channel's last step message, and a forgery "on" a channel is that step message, altered, sent
+on the step key (a body change goes into that channel's output).
 """
 
 from __future__ import annotations
@@ -34,10 +38,16 @@ class Sent:
     src: str
     seq: int
     tick: int
+    carried: tuple[tuple[str, str, int, int], ...] = ()  # the signatures of the outputs a step forgery carries
 
     @property
     def signature(self) -> tuple[str, str, int, int]:
         return self.key, self.src, self.seq, self.tick
+
+    @property
+    def signatures(self) -> set[tuple[str, str, int, int]]:
+        """Its own and its outputs' (key, src, seq, tick): how the recorder stores it."""
+        return {self.signature, *self.carried}
 
 
 def pack(wire: dict[str, Any]) -> bytes:
@@ -60,6 +70,7 @@ class HostilePeer:
         self.last: dict[str, Message] = {}  # key -> the real message with the largest seq heard
         self.heard: Counter[str] = Counter()
         self.health: dict[str, Message] = {}  # module -> its last health heard
+        self.carrier: dict[str, Message] = {}  # data channel key -> the last step message that carried it
         self.sent: list[Sent] = []
         self._publishers: dict[str, Any] = {}
         self._sub = self.session.declare_subscriber(
@@ -78,6 +89,15 @@ class HostilePeer:
             if held is None or message.seq > held.seq:
                 self.last[key] = message
             module = key.split("/")[-2]
+            if key.endswith("/step") and isinstance(message.body.get("out"), list):
+                for out in message.body["out"]:
+                    channel_key = f"{self.prefix}/{module}/{out['channel']}"
+                    self.heard[channel_key] += 1
+                    carrier = self.carrier.get(channel_key)
+                    if carrier is None or message.seq > carrier.seq:
+                        self.carrier[channel_key] = message
+                        self.last[channel_key] = Message(out["schema"], out["version"], message.src, out["seq"],
+                                                         message.tick, out["body"], channel_key)
             if key.endswith("/health") and (module not in self.health or message.seq > self.health[module].seq):
                 self.health[module] = message
 
@@ -108,18 +128,35 @@ class HostilePeer:
         return message
 
     # ----- sending ---------------------------------------------------------------
+    def wire_key(self, key: str) -> str:
+        """Where a forgery on `key` goes: a data channel's step key, or `key` itself (the clock)."""
+        return f"{key.rsplit('/', 1)[0]}/step" if key in self.carrier else key
+
+    def real(self, key: str) -> Message:
+        """The last real message that went on `key`'s wire key: the step message that carried a channel."""
+        with self._lock:
+            real = self.carrier.get(key) or self.last.get(key)
+        assert real is not None, f"nothing heard on {key}"
+        return real
+
     def send(self, key: str, kind: str, what: str, wire: dict[str, Any]) -> None:
-        """Put one forged envelope (a map of the six fields) on `key` and count it."""
+        """Put one forged envelope (a map of the six fields) on `key`'s wire key and count it."""
+        key = self.wire_key(key)
         self.declare([key])
         self._publishers[key].put(pack(wire))
-        self.sent.append(Sent(key, kind, what, wire["src"], wire["seq"], wire["tick"]))
+        carried: tuple[tuple[str, str, int, int], ...] = ()
+        outs = wire["body"].get("out") if key.endswith("/step") and isinstance(wire["body"], dict) else None
+        if isinstance(outs, list):
+            prefix = key.rsplit("/", 1)[0]
+            carried = tuple((f"{prefix}/{o['channel']}", wire["src"], o["seq"], wire["tick"]) for o in outs)
+        self.sent.append(Sent(key, kind, what, wire["src"], wire["seq"], wire["tick"], carried))
 
     def send_message(self, key: str, kind: str, what: str, message: Message) -> None:
         self.send(key, kind, what, msgpack.unpackb(encode(message), raw=False))
 
     def declare(self, keys: list[str]) -> None:
         """Declare the publishers ahead of the attack, so the routes to the mind's subscribers are known."""
-        for key in keys:
+        for key in map(self.wire_key, keys):
             if key not in self._publishers:
                 self._publishers[key] = self.session.declare_publisher(
                     key, congestion_control=zenoh.CongestionControl.BLOCK
@@ -134,33 +171,34 @@ class HostilePeer:
 
     def repeat(self, key: str) -> None:
         """Rule 7: a copy of the last real message, its seq with it."""
-        real = self.latest(key)
-        assert real is not None, f"nothing heard on {key}"
-        self.send_message(key, "seq", "a copy of a real message", real)
+        self.send_message(key, "seq", "a copy of a real message", self.real(key))
 
     def regress(self, key: str) -> None:
         """Rule 7: a real message with seq 0 on a key well past it."""
-        real = self.latest(key)
-        assert real is not None and real.seq > 0, f"{key} is not past seq 0"
+        real = self.real(key)
+        assert real.seq > 0, f"{key} is not past seq 0"
         self.send(key, "seq", "seq 0 again", real.to_wire() | {"seq": 0})
 
     def restamp(self, key: str, tick: int) -> None:
         """Rule 6: a real message stamped at `tick`, with the next seq (so only the tick betrays it)."""
-        real = self.latest(key)
-        assert real is not None, f"nothing heard on {key}"
+        real = self.real(key)
         self.send(key, "tick", f"restamped at tick {tick}", real.to_wire() | {"seq": real.seq + 1, "tick": tick})
 
     def impersonate(self, key: str, src: str) -> None:
         """Rule 5: a real message with another module as its src, the next seq and its own tick."""
-        real = self.latest(key)
-        assert real is not None, f"nothing heard on {key}"
+        real = self.real(key)
         self.send(key, "src", f"src {src}", real.to_wire() | {"seq": real.seq + 1, "src": src})
 
     def mutate(self, key: str, what: str, change) -> None:  # noqa: ANN001 - body -> body
-        """Section 2.2: a real message, next seq, with its body changed by `change` (NaN, infinities, emptied)."""
-        real = self.latest(key)
-        assert real is not None, f"nothing heard on {key}"
-        body = change(json.loads(json.dumps(real.body)))  # a deep copy
+        """Section 2.2: a real message, next seq, with its body (a data channel's: its output's) changed by `change`."""
+        real = self.real(key)
+        body = json.loads(json.dumps(real.body))  # a deep copy
+        if key in self.carrier:
+            channel = key.rsplit("/", 1)[-1]
+            out = next(o for o in body["out"] if o["channel"] == channel)
+            out["body"] = change(out["body"])
+        else:
+            body = change(body)
         self.send(key, "schema", what, real.to_wire() | {"seq": real.seq + 1, "body": body})
 
     def sent_on(self, keys: set[str]) -> list[Sent]:

@@ -8,6 +8,7 @@ import time
 
 from services.runtime import Settings, decode
 from services.runtime.envelope import Message
+from services.runtime.step import Expander
 from services.runtime.zenoh_session import open_session
 
 
@@ -20,6 +21,7 @@ class Listener:
         self.arrived: list[float] = []  # monotonic s at which each of `messages` arrived
         self.raw: list[tuple[str, bytes]] = []
         self._lock = threading.Lock()
+        self._expander = Expander(settings.prefix)
         self.session = open_session(settings, name, processes)
         self._sub = self.session.declare_subscriber(f"{settings.prefix}/**", self._on)
         self._token = self.session.liveliness().declare_token(f"{settings.prefix}/alive/{name}")
@@ -29,8 +31,12 @@ class Listener:
         with self._lock:
             self.raw.append((key, payload))
             with contextlib.suppress(Exception):
-                self.messages.append(decode(payload, key))
-                self.arrived.append(time.monotonic())
+                message = decode(payload, key)
+                viewed = self._expander.view(message)  # a step message, then the channels' messages it carries
+                if viewed != [message]:
+                    viewed.insert(0, message)
+                self.messages += viewed
+                self.arrived += [time.monotonic()] * len(viewed)
 
     def on(self, key_suffix: str) -> list[Message]:
         """Messages whose key ends with `key_suffix`, in arrival order."""

@@ -1,5 +1,6 @@
 //! The runtime shell of `services/runtime/shell.py`, for this one module: the Zenoh session,
-//! the start-up barrier, lockstep and realtime pacing, manifests, watermarks, health, signals.
+//! the start-up barrier, lockstep and realtime pacing, one step message per step (outputs, what
+//! was consumed, the lockstep promise; protocol 2), health, signals.
 //!
 //! Zenoh callbacks only queue (key, payload) in the inbox; decoding, validation and the core
 //! run on the main thread. Invalid input is counted, logged once per key and kind, dropped.
@@ -144,11 +145,24 @@ fn integer(v: &Value) -> i64 {
         .unwrap_or(0)
 }
 
+/// The msgpack body of the `index`th output of a step message's body (as it came, for its own schema).
+fn out_body(step_body: &Mp, index: usize) -> Mp {
+    let field = |m: &Mp, name: &str| match m {
+        Mp::Map(pairs) => pairs.iter().find(|(k, _)| k.as_str() == Some(name)).map(|(_, v)| v.clone()),
+        _ => None,
+    };
+    match field(step_body, "out") {
+        Some(Mp::Array(items)) => items.get(index).and_then(|item| field(item, "body")).unwrap_or(Mp::Nil),
+        _ => Mp::Nil,
+    }
+}
+
 enum Route {
-    Data { module: String, channel: String, schema: String },
-    Watermark { module: String },
+    Step { module: String },
     Clock,
 }
+
+const STEP: &str = "step";
 
 /// Start-up failures that are the user's to fix (exit 2), and other session failures.
 pub enum SessionFailure {
@@ -170,7 +184,13 @@ pub struct Shell {
     counters: Counters,
     lockstep: Lockstep,
     logged: HashSet<(String, String)>,
+    /// The last seq of each channel: the runtime ones (step, health) and the data channels.
     seq: HashMap<String, i64>,
+    /// What the next step message carries: outputs (channel, schema, version, seq, body) and consumed lists.
+    out: Vec<Mp>,
+    consumed: Vec<Mp>,
+    /// (producer, channel) of every consumed channel.
+    inputs: HashSet<(String, String)>,
     routes: HashMap<String, Route>,
     /// The trusted clock (realtime).
     clock: Clock,
@@ -217,17 +237,14 @@ impl Shell {
             .map(|i| Port { module: i.module.clone(), channel: i.channel.clone(), port: i.port.clone() })
             .collect();
         let mut routes = HashMap::new();
-        for i in &wiring.inputs {
-            routes.insert(
-                settings.key(&i.module, &i.channel),
-                Route::Data { module: i.module.clone(), channel: i.channel.clone(), schema: i.schema.clone() },
-            );
+        for m in wiring.producers() {
+            routes.insert(settings.key(&m, STEP), Route::Step { module: m.clone() });
         }
+        let inputs = wiring.inputs.iter().map(|i| (i.module.clone(), i.channel.clone())).collect();
         let clock_key = settings.key(mind.clock(), "clock");
         // rule 5: every key this module takes and the module that publishes on it
         let mut owners: Vec<(String, String)> =
-            wiring.inputs.iter().map(|i| (settings.key(&i.module, &i.channel), i.module.clone())).collect();
-        owners.extend(wiring.producers().into_iter().map(|m| (settings.key(&m, "watermark"), m)));
+            wiring.producers().into_iter().map(|m| (settings.key(&m, STEP), m)).collect();
         owners.push((clock_key.clone(), mind.clock().to_string()));
         let consumers: HashSet<String> = mind
             .modules
@@ -236,15 +253,8 @@ impl Shell {
             .map(|m| m.name.clone())
             .collect();
         let alive_prefix = format!("{}/alive/", settings.prefix());
-        match settings.pacing {
-            Pacing::Lockstep => {
-                for m in wiring.producers() {
-                    routes.entry(settings.key(&m, "watermark")).or_insert(Route::Watermark { module: m.clone() });
-                }
-            }
-            Pacing::Realtime => {
-                routes.entry(clock_key).or_insert(Route::Clock);
-            }
+        if settings.pacing == Pacing::Realtime {
+            routes.entry(clock_key).or_insert(Route::Clock);
         }
         Shell {
             required: mind.processes(),
@@ -261,6 +271,9 @@ impl Shell {
             counters: Counters::default(),
             logged: HashSet::new(),
             seq: HashMap::new(),
+            out: Vec::new(),
+            consumed: Vec::new(),
+            inputs,
             routes,
             clock: Clock::default(),
             clocks: ClockWatch::new(),
@@ -331,9 +344,7 @@ impl Shell {
                 .wait()?;
             self.subscribers.push(sub);
         }
-        let mut channels: Vec<String> = self.wiring.publishes.iter().map(|(c, _)| c.clone()).collect();
-        channels.extend(["watermark", "manifest", "health"].map(String::from));
-        for c in channels {
+        for c in [STEP, "health"].map(String::from) {
             let congestion = if c == "health" { CongestionControl::Drop } else { CongestionControl::Block };
             let publisher = session.declare_publisher(self.settings.key(NAME, &c)).congestion_control(congestion).wait()?;
             self.publishers.insert(c, publisher);
@@ -438,7 +449,8 @@ impl Shell {
         }
         self.log.info(&format!("{NAME}: {module} is back"));
         if self.settings.pacing == Pacing::Lockstep && self.consumers.contains(module) && self.promised >= -1 {
-            self.publish_promise(self.promised_final);
+            let body = self.promise_body(self.promised_final);
+            self.send(self.promised.max(0), Some(body));
         }
     }
 
@@ -461,18 +473,6 @@ impl Shell {
             self.invalid(key, bad.kind, &bad.reason);
             return None;
         }
-        Some(message)
-    }
-
-    /// The message if it is valid (section 2.1) and trusted (rules 5-7); else counted, logged once, None.
-    fn trusted(&mut self, key: &str, payload: &[u8], schema: &str) -> Option<Message> {
-        let message = self.valid(key, payload, schema)?;
-        let reference = self.reference();
-        if let Some((kind, reason)) = self.trust.check(key, &message, reference) {
-            self.invalid(key, kind, &reason);
-            return None;
-        }
-        self.trust.accept(key, &message);
         Some(message)
     }
 
@@ -507,37 +507,73 @@ impl Shell {
     }
 
     fn accept(&mut self, key: &str, payload: &[u8]) {
-        let route = match self.routes.get(key) {
+        let module = match self.routes.get(key) {
             None => return self.invalid(key, "key", "not a key this module consumes"),
-            Some(Route::Data { module, channel, schema }) => (1, module.clone(), channel.clone(), schema.clone()),
-            Some(Route::Watermark { module }) => (2, module.clone(), String::new(), "watermark".into()),
-            Some(Route::Clock) => (3, String::new(), String::new(), "clock".into()),
+            Some(Route::Clock) => {
+                if let Some(message) = self.valid(key, payload, "clock") {
+                    self.hear_clock(key, message);
+                }
+                return;
+            }
+            Some(Route::Step { module }) => module.clone(),
         };
-        let (what, module, channel, schema) = route;
-        if what == 3 {
-            if let Some(message) = self.valid(key, payload, &schema) {
-                self.hear_clock(key, message);
-            }
-            return;
+        if let Some(message) = self.valid(key, payload, STEP) {
+            self.take_step(key, &module, message);
         }
-        let Some(message) = self.trusted(key, payload, &schema) else { return };
-        match what {
-            1 => {
-                self.newest = self.newest.max(message.tick);
-                self.lockstep.receive(&module, &channel, message);
+    }
+
+    /// A producer's step message: buffer the channels this module consumes, then take its promise.
+    /// A consumed output that fails its channel's schema makes the whole message invalid.
+    fn take_step(&mut self, key: &str, module: &str, message: Message) {
+        let mut carried = Vec::new();
+        for (index, out) in message.body.get("out").and_then(|v| v.as_array()).into_iter().flatten().enumerate() {
+            let channel = out.get("channel").and_then(|v| v.as_str()).unwrap_or("").to_string();
+            // every output is checked (one message, one verdict for every receiver); the consumed ones are kept
+            let Some(schema) = self.mind.module(module).and_then(|m| {
+                m.publishes.iter().find(|(c, _)| *c == channel).map(|(_, s)| s.clone())
+            }) else {
+                return self.invalid(key, "schema", &format!("body/out: '{channel}' is not a channel of {module}"));
+            };
+            let raw = out_body(&message.raw_body, index);
+            let mut data = Message {
+                schema: out.get("schema").and_then(|v| v.as_str()).unwrap_or("").to_string(),
+                version: out.get("version").map(integer).unwrap_or(0),
+                src: message.src.clone(),
+                seq: out.get("seq").map(integer).unwrap_or(0),
+                tick: message.tick,
+                raw_body: raw,
+                body: Default::default(),
+                key: self.settings.key(module, &channel),
+            };
+            let expected = match self.schemas.get(&schema) {
+                Ok(s) => s,
+                Err(reason) => return self.invalid(key, "schema", &reason),
+            };
+            if let Some(bad) = expected.check(&mut data) {
+                return self.invalid(key, bad.kind, &format!("{channel}: {}", bad.reason));
             }
-            2 => {
-                let body = &message.body;
-                let through = body.get("through").map(integer).unwrap_or(-1);
-                let seqs = match body.get("seqs") {
-                    Some(Value::Object(m)) => m.iter().map(|(k, v)| (k.clone(), integer(v))).collect(),
-                    _ => Vec::new(),
-                };
-                let final_ = body.get("final").and_then(|v| v.as_bool()).unwrap_or(false);
-                self.max_through = self.max_through.max(through);
-                self.lockstep.promise(&module, through, seqs, final_);
+            if self.inputs.contains(&(module.to_string(), channel.clone())) {
+                carried.push((channel, data));
             }
-            _ => {}
+        }
+        let reference = self.reference();
+        if let Some((kind, reason)) = self.trust.check(key, &message, reference) {
+            return self.invalid(key, kind, &reason);
+        }
+        self.trust.accept(key, &message);
+        for (channel, data) in carried {
+            self.newest = self.newest.max(data.tick);
+            self.lockstep.receive(module, &channel, data);
+        }
+        if let Some(promise) = message.body.get("promise") {
+            let through = promise.get("through").map(integer).unwrap_or(-1);
+            let seqs = match promise.get("seqs") {
+                Some(Value::Object(m)) => m.iter().map(|(k, v)| (k.clone(), integer(v))).collect(),
+                _ => Vec::new(),
+            };
+            let final_ = promise.get("final").and_then(|v| v.as_bool()).unwrap_or(false);
+            self.max_through = self.max_through.max(through);
+            self.lockstep.promise(module, through, seqs, final_);
         }
     }
 
@@ -585,12 +621,12 @@ impl Shell {
         self.last_tick = tick;
         for features in outputs.features {
             let body = map([("features", map(features.into_iter().map(|(k, v)| (k, Mp::F64(v)))))]);
-            self.publish("features", tick, body);
+            self.add_output("features", body);
         }
         for dorsal in outputs.dorsal {
             let values = map(dorsal.values.into_iter().map(|(k, v)| (k, Mp::F64(v))));
             let body = map([("values", values), ("frame_tick", Mp::from(dorsal.frame_tick))]);
-            self.publish("dorsal", tick, body);
+            self.add_output("dorsal", body);
         }
         if !inputs.is_empty() {
             let consumed: Vec<Mp> = inputs
@@ -606,8 +642,43 @@ impl Shell {
                     })
                 })
                 .collect();
-            self.publish("manifest", tick, map([("consumed", Mp::Array(consumed))]));
+            self.consumed.push(map([("tick", Mp::from(tick)), ("inputs", Mp::Array(consumed))]));
         }
+    }
+
+    /// One data output into the next step message; its channel's seq moves on now.
+    fn add_output(&mut self, channel: &str, body: Mp) {
+        let seq = self.seq.get(channel).copied().unwrap_or(-1) + 1;
+        self.seq.insert(channel.to_string(), seq);
+        let schema_name = self.mind.schema_of(NAME, channel).unwrap_or_else(|| channel.to_string());
+        let version = self.schemas.get(&schema_name).map(|s| s.version).unwrap_or(1);
+        self.out.push(map([
+            ("channel", Mp::from(channel)),
+            ("schema", Mp::from(schema_name.as_str())),
+            ("version", Mp::from(version)),
+            ("seq", Mp::from(seq)),
+            ("body", body),
+        ]));
+    }
+
+    /// Publish the step message if it has outputs or a promise (what was consumed alone waits,
+    /// at most until the next health: only the recorder needs it).
+    fn send(&mut self, tick: i64, promise: Option<Mp>) {
+        if self.out.is_empty() && promise.is_none() {
+            return;
+        }
+        self.publish_step(tick, promise);
+    }
+
+    fn publish_step(&mut self, tick: i64, promise: Option<Mp>) {
+        let mut body = vec![
+            ("out", Mp::Array(std::mem::take(&mut self.out))),
+            ("consumed", Mp::Array(std::mem::take(&mut self.consumed))),
+        ];
+        if let Some(p) = promise {
+            body.push(("promise", p));
+        }
+        self.publish(STEP, tick, map(body));
     }
 
     fn publish(&mut self, channel: &str, tick: i64, body: Mp) {
@@ -629,40 +700,44 @@ impl Shell {
         self.counters.msgs_out += 1;
     }
 
-    /// Publish a watermark if the promise moved (or on the final one).
-    fn promise(&mut self, through: i64, final_: bool) {
+    /// Send the step message, with a promise if it moved (or the final one). `tick` is the step's
+    /// tick; a promise made outside a step is stamped max(through, 0).
+    fn promise(&mut self, through: i64, final_: bool, tick: Option<i64>) {
         if through <= self.promised && !final_ {
+            if let Some(t) = tick {
+                self.send(t, None);
+            }
             return;
         }
         self.promised = through.max(self.promised);
         self.promised_final = self.promised_final || final_;
-        self.publish_promise(final_);
+        let body = self.promise_body(final_);
+        self.send(tick.unwrap_or(self.promised.max(0)), Some(body));
     }
 
-    /// Publish the promise held (`promised`), with the seqs published so far.
-    fn publish_promise(&mut self, final_: bool) {
+    /// The promise held (`promised`), with the seqs published so far.
+    fn promise_body(&self, final_: bool) -> Mp {
         let seqs: Vec<(String, Mp)> = self
             .wiring
             .publishes
             .iter()
             .map(|(c, _)| (c.clone(), Mp::from(self.seq.get(c).copied().unwrap_or(-1))))
             .collect();
-        let body = map([
+        map([
             ("through", Mp::from(self.promised)),
             ("seqs", map(seqs)),
             ("final", Mp::Boolean(final_)),
-        ]);
-        self.publish("watermark", self.promised.max(0), body);
+        ])
     }
 
     fn run_lockstep(&mut self) {
         let mut tick = self.core.first_tick();
-        self.promise(tick - 1, false);
+        self.promise(tick - 1, false, None);
         tick = self.join_at(tick);
         while !self.stopping() {
             self.at = tick;
             if self.settings.past_end(tick) {
-                self.promise(self.settings.ticks, true);
+                self.promise(self.settings.ticks, true, None);
                 let done = format!("{}/done/{NAME}", self.settings.prefix());
                 match self.session.as_ref().unwrap().liveliness().declare_token(done).wait() {
                     Ok(t) => self.done_token = Some(t),
@@ -675,7 +750,7 @@ impl Shell {
             }
             let inputs = self.lockstep.take(Some(tick));
             self.step(tick, inputs);
-            self.promise(self.core.next_output_tick(tick) - 1, false);
+            self.promise(self.core.next_output_tick(tick) - 1, false, Some(tick));
             tick = self.core.next_step_tick(tick);
         }
     }
@@ -705,7 +780,7 @@ impl Shell {
         start += (self.core.params.phase - start).rem_euclid(self.core.params.period);
         self.log.info(&format!("{NAME}: joining a running mind at tick {start}"));
         self.at = start;
-        self.promise(start - 1, false);
+        self.promise(start - 1, false, None);
         start
     }
 
@@ -755,6 +830,7 @@ impl Shell {
             self.pump(0.0);
             let inputs = self.lockstep.take(None);
             self.step(due, inputs);
+            self.send(due, None);
             tick = self.core.next_step_tick(due);
         }
     }
@@ -763,6 +839,10 @@ impl Shell {
 
     fn publish_health(&mut self) {
         self.next_health = monotonic() + HEALTH_PERIOD_S;
+        if !self.consumed.is_empty() && self.publishers.contains_key(STEP) {
+            // what was consumed since the last step message goes out now
+            self.publish_step(self.last_tick.max(0), None);
+        }
         let mut newest = self.newest.max(self.clock.now(monotonic()));
         if self.settings.ticks > 0 {
             newest = newest.min(self.settings.ticks + 1);

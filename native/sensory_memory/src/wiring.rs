@@ -4,7 +4,8 @@
 
 use std::path::Path;
 
-pub const RUNTIME_CHANNELS: [&str; 3] = ["watermark", "manifest", "health"];
+/// "step" goes on the wire (protocol 2); "watermark" and "manifest" are its per-channel views in recordings.
+pub const RUNTIME_CHANNELS: [&str; 4] = ["step", "watermark", "manifest", "health"];
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Input {

@@ -174,13 +174,15 @@ def run_mind(
         LIDA_SCENARIO=scenario,
     )
     run = MindRun(pacing, ticks, rate, seed, folder=str(folder), procfile=procfile, scenario=scenario)
-    frames: list[tuple[float, int]] = []  # (arrival, tick) of each sensor frame
+    frames: list[tuple[float, int]] = []  # (arrival, tick) of each step message of the sim's that carries data
     session = open_session(from_env(env), "bench", wiring().processes)
 
     def on_frame(sample) -> None:  # noqa: ANN001 - zenoh.Sample
-        frames.append((time.perf_counter(), decode(sample.payload.to_bytes()).tick))
+        message = decode(sample.payload.to_bytes())
+        if message.body.get("out"):
+            frames.append((time.perf_counter(), message.tick))
 
-    sub = session.declare_subscriber("lida/bench/sim/sensors", on_frame)
+    sub = session.declare_subscriber("lida/bench/sim/step", on_frame)
     procs = {}
     modules = set(wiring().names)
     for line in (ROOT / procfile).read_text().splitlines():
@@ -238,7 +240,6 @@ def _measure(procs: dict[str, subprocess.Popen], frames: list[tuple[float, int]]
 def _from_recording(path: Path, pacing: str) -> tuple[dict[str, int], int | None, int, int, int]:
     """Each module's largest health tick_lag (the last report excepted: it is sent at stop), the lift,
     and the messages recorded, their deliveries (receivers of each key, the recorder included) and bytes."""
-    from mcap.records import Channel
     from mcap.records import Message as McapMessage
 
     from recorder.reader import read as read_recording
@@ -252,18 +253,28 @@ def _from_recording(path: Path, pacing: str) -> tuple[dict[str, int], int | None
             lags.setdefault(module, []).append(int(rec.message.body["tick_lag"]))
         elif channel == "truth" and lifted is None and rec.message.body.get("object_lifted"):
             lifted = rec.message.tick
-    receivers = receivers_by_key(pacing)
-    topics: dict[int, str] = {}
-    messages = deliveries = size = 0
-    for record in records(path):
-        if isinstance(record, Channel):
-            topics[record.id] = record.topic
-        elif isinstance(record, McapMessage):
-            topic = "/".join(topics[record.channel_id].split("/")[2:])
-            messages += 1
-            deliveries += 1 + receivers.get(topic, 0)
-            size += len(record.data)
+    messages, deliveries = _wire_counts(path, pacing)
+    size = sum(len(record.data) for record in records(path) if isinstance(record, McapMessage))
     return {m: max(v[:-1] or [0]) for m, v in sorted(lags.items())}, lifted, messages, deliveries, size
+
+
+def _wire_counts(path: Path, pacing: str) -> tuple[int, int]:
+    """The messages that crossed the wire in a recorded run and their deliveries (the recorder included).
+
+    A recording holds a step message as the per-channel messages it carried; the recorder's counts
+    (lida.counts) still say how many step messages came on each step key. A protocol 1 recording
+    has no step keys: every recorded message crossed the wire as it is.
+    """
+    from recorder.reader import metadata
+
+    counts = metadata(path).get("lida.counts", {})
+    per_key = {name[: -len(".messages")]: int(v) for name, v in counts.items() if name.endswith(".messages")}
+    stepped = any(key.endswith("/step") for key in per_key)
+    wire = {k: n for k, n in per_key.items() if not stepped or k.rsplit("/", 1)[-1] in ("step", "health", "clock")}
+    receivers = receivers_by_key(pacing)
+    messages = sum(wire.values())
+    deliveries = sum(n * (1 + receivers.get("/".join(key.split("/")[2:]), 0)) for key, n in wire.items())
+    return messages, deliveries
 
 
 def receivers_by_key(pacing: str) -> dict[str, int]:

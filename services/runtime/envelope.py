@@ -50,12 +50,35 @@ def encode(message: Message) -> bytes:
     return msgpack.packb(message.to_wire(), use_bin_type=True)
 
 
+_FIELDS = frozenset(ENVELOPE_FIELDS)
+
+
 def decode(payload: bytes, key: str = "") -> Message:
-    """Unpack and check the envelope's shape; the body is checked by its schema."""
+    """Unpack and check the envelope's shape; the body is checked by its schema.
+
+    A well-formed envelope is checked in place, field by field (every message of a running mind
+    takes this path); only one that fails goes through the checks that name what is wrong.
+    """
     try:
         raw = msgpack.unpackb(payload, raw=False, strict_map_key=True)
     except Exception as exc:  # msgpack raises several unrelated types
         raise DecodeError(f"not msgpack: {type(exc).__name__}: {exc}") from None
+    if (
+        type(raw) is dict
+        and raw.keys() == _FIELDS
+        and type(schema := raw["schema"]) is str
+        and type(version := raw["version"]) is int
+        and type(src := raw["src"]) is str
+        and type(seq := raw["seq"]) is int
+        and type(tick := raw["tick"]) is int
+        and type(body := raw["body"]) is dict
+    ):
+        return Message(schema, version, src, seq, tick, body, key)
+    return _reject(raw, key)
+
+
+def _reject(raw: object, key: str) -> Message:
+    """Why a decoded payload is not an envelope (raised); or the message, for a dict subclass's sake."""
     if not isinstance(raw, dict):
         raise DecodeError(f"envelope is a {type(raw).__name__}, expected a map")
     extra = sorted(str(name) for name in raw if name not in ENVELOPE_FIELDS)

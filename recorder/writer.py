@@ -204,6 +204,12 @@ class RecordingWriter:
         schema, seq, tick = envelope
         if schema == STEP and key.endswith(f"/{STEP}") and self._write_step(key, payload, log_time_ns, stats):
             return True
+        self._store(key, payload, log_time_ns, stats, schema, seq, tick)
+        return True
+
+    def _store(self, key: str, payload: bytes, log_time_ns: int, stats: KeyStats, schema: str, seq: int,
+               tick: int) -> None:
+        """Write one storable envelope on its key's channel and count it."""
         channel_id = self._channels.get(key) or self._open_channel(key, schema, stats)
         if schema != stats.schema:
             stats.mismatched += 1
@@ -223,7 +229,6 @@ class RecordingWriter:
             self._chunk_started = log_time_ns
         elif log_time_ns - self._chunk_started >= self._chunk_age_ns:
             self.flush()
-        return True
 
     def _write_step(self, key: str, payload: bytes, log_time_ns: int, stats: KeyStats) -> bool:
         """Store a step message as the messages it carries; False if it does not fit the step schema.
@@ -242,7 +247,8 @@ class RecordingWriter:
         stats.observe(message.seq, message.tick)
         versions = self._schemas["manifest"].version, self._schemas["watermark"].version
         for carried in self._expander.expand(message, *versions):
-            self.write(carried.key, encode(carried), log_time_ns)
+            key_stats = self.stats.get(carried.key) or self.stats.setdefault(carried.key, KeyStats())
+            self._store(carried.key, encode(carried), log_time_ns, key_stats, carried.schema, carried.seq, carried.tick)
         return True
 
     def flush_if_due(self, now_ns: int | None = None) -> None:

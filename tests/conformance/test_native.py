@@ -33,8 +33,9 @@ def built() -> None:
 
 
 def test_its_own_tests_pass_on_the_shared_vectors(built):
-    done = subprocess.run(["cargo", "test", "--release", "--quiet", "--manifest-path", "native/Cargo.toml"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    # through bin/native, so the tests build into the same output outside the checkout (CARGO_TARGET_DIR)
+    done = subprocess.run([str(NATIVE), "sensory_memory", "--test"], cwd=ROOT, capture_output=True, text=True,
+                          timeout=1800)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
 
 

@@ -72,8 +72,8 @@ def test_without_cargo_bin_native_says_what_is_needed(tmp_path):
 
 def test_the_core_bench_of_its_readme_runs(built):
     """native/sensory_memory/README.md's figure outside Zenoh, as written (one repeat here)."""
-    done = subprocess.run(["cargo", "run", "--release", "--quiet", "--example", "core_bench", "--",
-                           "../protocol/vectors/sensory_memory/grip.json", "1"], cwd=ROOT / "native",
+    done = subprocess.run([str(NATIVE), "sensory_memory", "--example", "core_bench",
+                           "protocol/vectors/sensory_memory/grip.json", "1"], cwd=ROOT,
                           capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stderr[-3000:]
     assert "per frame" in done.stdout + done.stderr

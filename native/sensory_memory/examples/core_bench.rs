@@ -2,9 +2,9 @@
 //! validate it against the composed schema, step the core, encode the features and dorsal
 //! messages. Frames and declaration come from a vector file.
 //!
-//!     cargo run --release --example core_bench -- ../protocol/vectors/sensory_memory/grip.json [repeats]
+//!     bin/native sensory_memory --example core_bench protocol/vectors/sensory_memory/grip.json [repeats]
 //!
-//! (run from native/, with the checkout's schemas/ one folder up)
+//! (from the checkout's root; the schemas are the checkout's, found from this crate's folder)
 
 use lida_sensory_memory::core::{Frame, SensoryMemory};
 use lida_sensory_memory::envelope::{decode, encode, map};
@@ -35,7 +35,8 @@ fn main() {
     let path = args.get(1).expect("a vector file");
     let repeats: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let registry = Registry::load(std::path::Path::new("../schemas")).unwrap();
+    let schemas = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../schemas");
+    let registry = Registry::load(&schemas).unwrap();
     let schema = registry.get("sensor_frame").unwrap();
     let mut payloads = Vec::new();
     for step in doc["steps"].as_array().unwrap() {

@@ -539,6 +539,9 @@ class Shell:
 
     def _run_realtime(self) -> None:
         tick = self.core.first_tick()
+        # A first step message, empty, as the pacing starts: a Zenoh publisher's first put is slow (tens of
+        # ms, measured), and paid here it does not hold up the first step that has something to say.
+        self._publish(STEP, 0, self._outbox.body())
         while not self.stopping and not self._past_end(tick):
             clock = self._clocks.trusted
             now = clock.now(time.monotonic())

@@ -816,6 +816,8 @@ impl Shell {
 
     fn run_realtime(&mut self) {
         let mut tick = self.core.first_tick();
+        // a first step message, empty: a publisher's first put is slow, and is paid here, not at the first output
+        self.publish_step(0, None);
         while !self.stopping() && !self.settings.past_end(tick) {
             let now = self.clock.now(monotonic());
             if tick > now {

@@ -816,8 +816,6 @@ impl Shell {
 
     fn run_realtime(&mut self) {
         let mut tick = self.core.first_tick();
-        // a first step message, empty: a publisher's first put is slow, and is paid here, not at the first output
-        self.publish_step(0, None);
         while !self.stopping() && !self.settings.past_end(tick) {
             let now = self.clock.now(monotonic());
             if tick > now {
@@ -829,6 +827,10 @@ impl Shell {
             let reached = if self.settings.ticks > 0 { now.min(self.settings.ticks) } else { now };
             let due = tick.max(self.latest_due(reached));
             self.counters.skipped += (due - tick).div_euclid(self.core.params.period);
+            if self.counters.steps == 0 {
+                // a first step message, empty: a publisher's first put is slow, paid here, not at an output
+                self.publish_step(due, None);
+            }
             self.pump(0.0);
             let inputs = self.lockstep.take(None);
             self.step(due, inputs);

@@ -539,7 +539,14 @@ class Shell:
 
     def _run_realtime(self) -> None:
         tick = self.core.first_tick()
+        warmed = False
         while not self.stopping and not self._past_end(tick):
+            reference = self._clocks.reference(time.monotonic())
+            if not warmed and reference >= 0:
+                # A first step message, empty, as soon as the module has a time: a Zenoh publisher's first
+                # put is slow (tens of ms, measured), and paid here it does not hold up a step with outputs.
+                self._publish(STEP, reference, self._outbox.body())
+                warmed = True
             clock = self._clocks.trusted
             now = clock.now(time.monotonic())
             if tick > now:
@@ -552,10 +559,6 @@ class Shell:
             if self.counters.steps == 0 and due > tick + CLOCK_EVERY:
                 self.log.info("%s: joining a running mind at tick %d", self.name, due)
             self.counters.skipped += (due - tick) // self.core.params.period
-            if self.counters.steps == 0:
-                # A first step message, empty, before the first step: a Zenoh publisher's first put is slow
-                # (tens of ms, measured), and paid here it does not hold up a later step that has outputs.
-                self._publish(STEP, due, self._outbox.body())
             self._pump(0)
             self._step(due, self.lockstep.take())
             self._send(due)

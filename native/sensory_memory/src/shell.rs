@@ -816,7 +816,15 @@ impl Shell {
 
     fn run_realtime(&mut self) {
         let mut tick = self.core.first_tick();
+        let mut warmed = false;
         while !self.stopping() && !self.settings.past_end(tick) {
+            if !warmed {
+                // a first step message, empty, as soon as it has a time: a publisher's first put is slow
+                if let Some(reference) = self.reference() {
+                    self.publish_step(reference, None);
+                    warmed = true;
+                }
+            }
             let now = self.clock.now(monotonic());
             if tick > now {
                 let heard = self.clock.tick >= 0 && tick <= self.clock.tick.saturating_add(self.clock.every);
@@ -827,10 +835,7 @@ impl Shell {
             let reached = if self.settings.ticks > 0 { now.min(self.settings.ticks) } else { now };
             let due = tick.max(self.latest_due(reached));
             self.counters.skipped += (due - tick).div_euclid(self.core.params.period);
-            if self.counters.steps == 0 {
-                // a first step message, empty: a publisher's first put is slow, paid here, not at an output
-                self.publish_step(due, None);
-            }
+
             self.pump(0.0);
             let inputs = self.lockstep.take(None);
             self.step(due, inputs);

@@ -239,22 +239,32 @@ def _measure(procs: dict[str, subprocess.Popen], frames: list[tuple[float, int]]
 
 def _from_recording(path: Path, pacing: str) -> tuple[dict[str, int], int | None, int, int, int]:
     """Each module's largest health tick_lag (the last report excepted: it is sent at stop), the lift,
-    and the messages recorded, their deliveries (receivers of each key, the recorder included) and bytes."""
+    and the messages recorded, their deliveries (receivers of each key, the recorder included) and bytes.
+
+    One pass over the file: only health and truth messages are decoded."""
+    from mcap.records import Channel
     from mcap.records import Message as McapMessage
 
-    from recorder.reader import read as read_recording
-    from recorder.reader import records
+    from recorder.reader import decode_message, records
 
     lags: dict[str, list[int]] = {}
     lifted = None
-    for rec in read_recording(path):
-        module, channel = rec.topic.split("/")[2:4]
-        if channel == "health":
-            lags.setdefault(module, []).append(int(rec.message.body["tick_lag"]))
-        elif channel == "truth" and lifted is None and rec.message.body.get("object_lifted"):
-            lifted = rec.message.tick
+    channels: dict[int, Channel] = {}
+    size = 0
+    for record in records(path):
+        if isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, McapMessage):
+            size += len(record.data)
+            channel = channels[record.channel_id]
+            module, name = channel.topic.split("/")[2:4]
+            if name == "health" or (name == "truth" and lifted is None):
+                message = decode_message(channel, record.data)
+                if name == "health":
+                    lags.setdefault(module, []).append(int(message.body["tick_lag"]))
+                elif message.body.get("object_lifted"):
+                    lifted = message.tick
     messages, deliveries = _wire_counts(path, pacing)
-    size = sum(len(record.data) for record in records(path) if isinstance(record, McapMessage))
     return {m: max(v[:-1] or [0]) for m, v in sorted(lags.items())}, lifted, messages, deliveries, size
 
 

@@ -9,6 +9,7 @@ lockstep makes them a function of the inputs alone.
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,7 +56,6 @@ class Plan:
     watermarks: list[Message]
     manifests: list[Message]
     promised: dict[str, int] = field(default_factory=dict)  # each producer's last watermark through, while reading
-    step_seqs: dict[str, int] = field(default_factory=dict)  # each producer's last step seq, while rebuilding
 
     @property
     def prefix(self) -> str:
@@ -85,7 +85,7 @@ class Plan:
         """
         held: dict[str, list[Message]] = {}
         steps = []
-        self.step_seqs = {}
+        sent: Counter[str] = Counter()  # step messages made so far, per producer: the next one's seq
         for event in self.inputs:
             producer = event.message.src
             if not event.key.endswith("/watermark"):
@@ -93,27 +93,26 @@ class Plan:
                 continue
             data, promise = held.pop(producer, []), event.message
             tick = data[-1].tick if data else promise.tick
-            steps.append(self._step(event.gate, producer, tick, data, promise.body))
+            steps.append(self._step(event.gate, producer, tick, data, promise.body, sent[producer]))
+            sent[producer] += 1
         return steps
 
     def realtime_steps(self, last_tick: int) -> list[Event]:
         """The producers' data stamped at or before `last_tick` as step messages, one per producer and tick."""
         steps: list[Event] = []
-        self.step_seqs = {}
+        sent: Counter[str] = Counter()
         for event in self.data_inputs(last_tick):
             last = steps[-1] if steps else None
             m = event.message
             if last is not None and (last.message.src, last.message.tick) == (m.src, m.tick):
-                steps[-1] = self._step(m.tick, m.src, m.tick, [*last.carried, m], None, seq=last.message.seq)
+                steps[-1] = self._step(m.tick, m.src, m.tick, [*last.carried, m], None, last.message.seq)
             else:
-                steps.append(self._step(m.tick, m.src, m.tick, [m], None))
+                steps.append(self._step(m.tick, m.src, m.tick, [m], None, sent[m.src]))
+                sent[m.src] += 1
         return steps
 
     def _step(self, gate: int, producer: str, tick: int, data: list[Message], promise: dict | None,
-              seq: int | None = None) -> Event:
-        if seq is None:
-            seq = self.step_seqs.get(producer, -1) + 1
-            self.step_seqs[producer] = seq
+              seq: int) -> Event:
         out = [{"channel": m.key.rsplit("/", 1)[-1], "schema": m.schema, "version": m.version, "seq": m.seq,
                 "body": m.body} for m in data]
         body: dict[str, Any] = {"out": out, "consumed": []}

@@ -38,7 +38,7 @@ from .inbox import Inbox
 from .lockstep import Lockstep, Port, Promiser
 from .schemas import Registry, registry
 from .settings import Settings
-from .step import STEP, Outbox
+from .step import STEP, Outbox, outputs
 from .trust import Clock, ClockWatch, Trust
 from .wiring import Wiring, wiring
 from .zenoh_session import open_session
@@ -250,13 +250,19 @@ class Shell:
         except DecodeError as exc:
             self._invalid(key, "decode", str(exc))
             return None
-        expected = self.schemas[schema]
-        reason = expected.errors(message)
-        if reason is not None:
-            kind = "version" if (message.schema, message.version) != (expected.name, expected.version) else "schema"
-            self._invalid(key, kind, reason)
+        verdict = self._misfit(message, schema)
+        if verdict is not None:
+            self._invalid(key, *verdict)
             return None
         return message
+
+    def _misfit(self, message: Message, schema: str) -> tuple[str, str] | None:
+        """(kind, reason) when `message` does not fit `schema` (section 2.1, rules 2-3); else None."""
+        expected = self.schemas[schema]
+        reason = expected.errors(message)
+        if reason is None:
+            return None
+        return "version" if (message.schema, message.version) != (expected.name, expected.version) else "schema", reason
 
     def _reference(self) -> int | None:
         """This module's own time, which no message may be stamped far past (rule 6); None before it has one.
@@ -293,18 +299,14 @@ class Shell:
         module = self._steps[key]
         publishes = self.mind[module].publishes
         carried = []
-        for out in message.body["out"]:
-            channel = out["channel"]
+        for data in outputs(message, self.settings.key, module):
+            channel = data.key.rsplit("/", 1)[-1]
             if channel not in publishes:
                 self._invalid(key, "schema", f"body/out: {channel!r} is not a channel of {module}")
                 return
-            data = Message(out["schema"], out["version"], message.src, out["seq"], message.tick, out["body"],
-                           self.settings.key(module, channel))
-            expected = self.schemas[publishes[channel]]
-            reason = expected.errors(data)
-            if reason is not None:
-                kind = "version" if (data.schema, data.version) != (expected.name, expected.version) else "schema"
-                self._invalid(key, kind, f"{channel}: {reason}")
+            verdict = self._misfit(data, publishes[channel])
+            if verdict is not None:
+                self._invalid(key, verdict[0], f"{channel}: {verdict[1]}")
                 return
             if (module, channel) in self._consumed:
                 carried.append((channel, data))
@@ -541,8 +543,7 @@ class Shell:
         tick = self.core.first_tick()
         warmed = False
         while not self.stopping and not self._past_end(tick):
-            reference = self._clocks.reference(time.monotonic())
-            if not warmed and reference >= 0:
+            if not warmed and (reference := self._clocks.reference(time.monotonic())) >= 0:
                 # A first step message, empty, as soon as the module has a time: a Zenoh publisher's first
                 # put is slow (tens of ms, measured), and paid here it does not hold up a step with outputs.
                 self._publish(STEP, reference, self._outbox.body())

@@ -26,6 +26,7 @@ import msgpack
 import zenoh
 
 from services.runtime.envelope import DecodeError, Message, decode, encode
+from services.runtime.step import Expander
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,7 @@ class HostilePeer:
         self.heard: Counter[str] = Counter()
         self.health: dict[str, Message] = {}  # module -> its last health heard
         self.carrier: dict[str, Message] = {}  # data channel key -> the last step message that carried it
+        self._expander = Expander(prefix)
         self.sent: list[Sent] = []
         self._publishers: dict[str, Any] = {}
         self._sub = self.session.declare_subscriber(
@@ -89,15 +91,14 @@ class HostilePeer:
             if held is None or message.seq > held.seq:
                 self.last[key] = message
             module = key.split("/")[-2]
-            if key.endswith("/step") and isinstance(message.body.get("out"), list):
-                for out in message.body["out"]:
-                    channel_key = f"{self.prefix}/{module}/{out['channel']}"
-                    self.heard[channel_key] += 1
-                    carrier = self.carrier.get(channel_key)
+            if key.endswith("/step"):
+                for carried in self._expander.view(message):
+                    if carried is message or carried.schema in ("manifest", "watermark"):
+                        continue
+                    self.heard[carried.key] += 1
+                    carrier = self.carrier.get(carried.key)
                     if carrier is None or message.seq > carrier.seq:
-                        self.carrier[channel_key] = message
-                        self.last[channel_key] = Message(out["schema"], out["version"], message.src, out["seq"],
-                                                         message.tick, out["body"], channel_key)
+                        self.carrier[carried.key], self.last[carried.key] = message, carried
             if key.endswith("/health") and (module not in self.health or message.seq > self.health[module].seq):
                 self.health[module] = message
 

@@ -5,17 +5,30 @@ CI), each module of the mind listening on its own port (base + its place in
 mind.toml) and connecting to all the others, so the mesh needs no router and no
 start-up order. ZENOH_CONFIG replaces all of this with a json5 file: endpoints,
 mode, routers, TLS and access control for deployments over several machines.
+
+Every process runs Zenoh's tasks on one runtime (ONE_RUNTIME) unless ZENOH_RUNTIME says
+otherwise: Zenoh's default spreads them over runtimes of their own (accepting, the network,
+receiving, sending), so a lone message crosses more threads before it reaches the callback.
+On two cores shared by nine processes that costs more than it gives. Measured in lockstep
+(grip, 5,000 ticks, runs of the two alternated in one session): 1,795-2,085 ticks/s against
+1,620-1,951 at Zenoh's default, and less CPU in each of the 4 pairs; in realtime at rate 1 no
+difference beyond the noise (0.75-0.87 against 0.77-0.78 CPU-s per simulated second).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import random
 import socket
 
 import zenoh
 
 from .settings import Settings
+
+# Zenoh's runtimes handed over to its `app` runtime (zenoh-runtime's ZENOH_RUNTIME syntax); read once,
+# when a process first opens a session.
+ONE_RUNTIME = "(rx: (handover: app), tx: (handover: app), acc: (handover: app), net: (handover: app))"
 
 
 def free_port_base(count: int) -> int:
@@ -64,6 +77,7 @@ class SessionError(RuntimeError):
 
 def open_session(settings: Settings, process: str, names: list[str]) -> zenoh.Session:
     """Open this process's session; a taken port is a SessionError that says what to do."""
+    os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME)
     try:
         return zenoh.open(config(settings, process, names))
     except zenoh.ZError as exc:
@@ -83,4 +97,5 @@ def open_watcher(settings: Settings, name: str, names: list[str]) -> zenoh.Sessi
     one of `names`. It declares nothing: the mind neither waits for it nor notices it."""
     conf = config(settings, name, names)
     conf.insert_json5("listen/endpoints", "[]")
+    os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME)
     return zenoh.open(conf)

@@ -910,8 +910,16 @@ fn config(settings: &Settings, names: &[String]) -> Result<zenoh::Config, String
     Ok(conf)
 }
 
+/// Zenoh's tasks on its one `app` runtime unless ZENOH_RUNTIME says otherwise, as the Python
+/// shell runs them (services/runtime/zenoh_session.py:ONE_RUNTIME; PROTOCOL.md 5.1).
+const ONE_RUNTIME: &str = "(rx: (handover: app), tx: (handover: app), acc: (handover: app), net: (handover: app))";
+
 fn open_session(settings: &Settings, names: &[String]) -> Result<zenoh::Session, SessionFailure> {
     let conf = config(settings, names).map_err(SessionFailure::Startup)?;
+    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+        // Before the first session: Zenoh reads it once, when its runtimes first start.
+        std::env::set_var("ZENOH_RUNTIME", ONE_RUNTIME);
+    }
     zenoh::open(conf).wait().map_err(|e| {
         let text = e.to_string();
         if text.contains("Address already in use") || text.contains("address in use") {

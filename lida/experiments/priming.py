@@ -27,6 +27,8 @@ import csv
 import functools
 import json
 import math
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -35,11 +37,15 @@ import numpy as np
 from scipy import stats
 
 from recorder.reader import in_tick_order
+from services.runtime.declarations import overlay, read
+from services.runtime.inprocess import InProcessMind
+from services.runtime.wiring import wiring
 
-from .runner import Condition, Run, runs_for
+from .runner import Condition, Run, runs_for, write_variant
 from .trial import example_trial
 
 BLANKS = (0, 10, 20, 30, 40, 50)  # ticks (line 1573)
+SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "priming.toml"
 PACINGS = ("realtime", "lockstep")
 #: The scenario's schedule (scenarios/priming.toml and sim.experimenter.PrimingTrials' defaults).
 FIXATION, PRIME, TAIL = 200, 10, 200
@@ -73,6 +79,39 @@ FULL = Size(trials=1000, control_trials=100, rate=2.0)
 QUICK = Size(trials=4, control_trials=2, blanks=(0, 50))
 
 
+#: Ablations of the mechanism, each a condition set beside the chapter's (overlays of the scenario):
+#: - no_tension: a waiting plan gains no tension (growth 0), so only the behavior's force moves the finger;
+#:   the mechanism says the wrong-way movement vanishes;
+#: - slow_conscious: action selection half as often (procedural period 20, not the agent's 10), so the
+#:   behavior comes later. Said before it was run: onset from mask later by about the added delay; both plans
+#:   wait longer, and as the rise of tension slows with the wait their difference shrinks while the mask
+#:   plan's own tension grows, so the amplitude is about the same at blank 0 and smaller at long blanks.
+ABLATIONS: dict[str, dict[str, Any]] = {
+    "no_tension": {"sms": {"priming": {"tension": {"growth": 0.0}}}},
+    "slow_conscious": {"procedural": {"period": 20}},
+}
+
+
+def condition(consistent: bool, blank: int, trials: int, pacing: str = "lockstep", seed: int = 0,
+              rate: float = 1.0, ablation: str | None = None) -> Condition:
+    """One configuration (of the chapter's 12, or of an ablation's) as a condition of the mind."""
+    schedule = {"enabled": True, "trials": trials, "blank": blank, "consistent": consistent}
+    layers = overlay({"sim": {"priming": schedule}}, ABLATIONS[ablation] if ablation else {})
+    ticks = trials * (FIXATION + PRIME + blank + MOVEMENT + TAIL)
+    name = config_name(consistent, blank) + (f"_{ablation}" if ablation else "")
+    return Condition(name, layers, ticks=ticks, seed=seed, base="priming", pacing=pacing, rate=rate)
+
+
+def in_process(cond: Condition, folder: Path) -> PrimingRun:
+    """A condition on the in-process mind: the same cores stepped by the lockstep rule, without Zenoh.
+
+    What the tests of the mechanism run (it gives what the lockstep mind records, in seconds).
+    """
+    declaration = read(write_variant(cond, folder))
+    mind = InProcessMind.build(wiring(), declaration, seed=cond.seed, wire=False)
+    return trials_of(mind.run(cond.ticks))
+
+
 def config_name(consistent: bool, blank: int) -> str:
     return f"{'consistent' if consistent else 'inconsistent'}_blank{blank}"
 
@@ -80,15 +119,8 @@ def config_name(consistent: bool, blank: int) -> str:
 def conditions(size: Size, pacing: str, seed: int = 0) -> list[Condition]:
     """The 12 configurations (or the quick size's) in one pacing."""
     trials = size.trials if pacing == "realtime" else size.control_trials
-    runs = []
-    for consistent in (True, False):
-        for blank in size.blanks:
-            schedule = {"enabled": True, "trials": trials, "blank": blank, "consistent": consistent}
-            overlay = {"sim": {"priming": schedule}}
-            ticks = trials * (FIXATION + PRIME + blank + MOVEMENT + TAIL)
-            name = config_name(consistent, blank)
-            runs.append(Condition(name, overlay, ticks=ticks, seed=seed, base="priming", pacing=pacing, rate=size.rate))
-    return runs
+    return [condition(consistent, blank, trials, pacing, seed, size.rate)
+            for consistent in (True, False) for blank in size.blanks]
 
 
 # ----------------------------------------------------------------------------- reading a run
@@ -108,6 +140,9 @@ class Trial:
     distance: list[float] = field(default_factory=list)
     start: int | None = None  # the tick the behavior started the movement (SMS)
     early: bool = False  # a movement started before this trial's mask onset
+    prime_plan: int | None = None  # the tick the SMS made a plan on the prime (the dorsal path)
+    mask_plan: int | None = None  # the tick it made one on the mask (the dorsal path again)
+    plans: list[dict[str, Any]] = field(default_factory=list)  # what the behavior started: name, own, tension, power
 
     @property
     def running_time(self) -> int | None:
@@ -144,24 +179,47 @@ class PrimingRun:
 @functools.cache
 def read_run(recording: Path) -> PrimingRun:
     """The trials of one run that ended (by arrival or timeout) before the run did."""
+    return trials_of(in_tick_order(recording))
+
+
+def trials_of(messages: Iterable[Any]) -> PrimingRun:
+    """The trials in a mind's messages (a recording's, or an in-process mind's log), in tick order.
+
+    Each trial gets what the SMS did in it from its ``priming`` events: the plans made on the prime and
+    on the mask (the dorsal path), and the plans the behavior (the conscious path) started, with the
+    tension and power each had then.
+    """
     trials: dict[int, Trial] = {}
-    starts: list[tuple[int, bool]] = []  # (tick, own) of every plan started
+    events: list[dict[str, Any]] = []
     lags: dict[str, int] = {}
-    for m in in_tick_order(recording):
+    for m in messages:
         module, channel = m.key.split("/")[2:4]
         if channel == "health":
             lags[module] = max(lags.get(module, 0), int(m.body.get("tick_lag", 0)))
         elif channel == "priming":
-            starts += [(int(e["tick"]), bool(e.get("own"))) for e in m.body["events"] if e["event"] == "started"]
+            events += m.body["events"]
         elif channel == "truth" and module == "sim" and int(m.body.get("trial", -1)) >= 0:
             _add_frame(trials, m.tick, m.body)
     done = [t for t in trials.values() if t.ended >= 0 and t.mask_onset >= 0 and t.ticks]
     for t in done:
-        end = t.arrived if t.arrived >= 0 else t.ticks[-1]
-        own = [tick for tick, is_own in starts if is_own and t.prime_onset - FIXATION <= tick <= end]
-        t.start = own[0] if own else None
-        t.early = t.start is not None and t.start < t.mask_onset
+        _attach(t, events)
     return PrimingRun(sorted(done, key=lambda t: t.index), lags)
+
+
+def _attach(t: Trial, events: list[dict[str, Any]]) -> None:
+    """What the SMS did between this trial's fixation and its end."""
+    end = t.arrived if t.arrived >= 0 else t.ticks[-1]
+    mine = [e for e in events if t.prime_onset - FIXATION <= int(e["tick"]) <= end]
+    starts = [e for e in mine if e["event"] == "started"]
+    own = [int(e["tick"]) for e in starts if e.get("own")]
+    t.start = own[0] if own else None
+    t.early = t.start is not None and t.start < t.mask_onset
+    made = [int(e["tick"]) for e in mine if e["event"] == "primed"]
+    t.prime_plan = next((k for k in made if t.prime_onset <= k < t.mask_onset), None)
+    t.mask_plan = next((k for k in made if k >= t.mask_onset), None)
+    first = [e for e in starts if t.start is not None and int(e["tick"]) == t.start]
+    t.plans = [{"plan": e["plan"], "own": bool(e.get("own")), "tension": float(e.get("tension", 0.0)),
+                "power": float(e.get("power", 0.0))} for e in first]
 
 
 def _add_frame(trials: dict[int, Trial], tick: int, body: dict[str, Any]) -> None:
@@ -174,6 +232,7 @@ def _add_frame(trials: dict[int, Trial], tick: int, body: dict[str, Any]) -> Non
     if tick >= trial.prime_onset >= 0 and body.get("phase") != "done":
         trial.ticks.append(tick)
         trial.distance.append(float(body["distance"]))
+
 
 
 # ----------------------------------------------------------------------------- the analysis
@@ -218,6 +277,11 @@ def configuration(trials: list[Trial]) -> dict[str, Any]:
         "arrival_after_mask": _mean(arrivals),
         "arrival_after_mask_std": _std(arrivals),
         "straight": sum(1 for a in amplitudes if a <= STRAIGHT),
+        # where the amplitude comes from: when each plan was made and what tension each had when the behavior came
+        "prime_plan_after_prime": _mean([t.prime_plan - t.prime_onset for t in clean if t.prime_plan is not None]),
+        "mask_plan_after_mask": _mean([t.mask_plan - t.mask_onset for t in clean if t.mask_plan is not None]),
+        "tension_own_at_start": _mean([p["tension"] for t in clean for p in t.plans if p["own"]]),
+        "tension_other_at_start": _mean([p["tension"] for t in clean for p in t.plans if not p["own"]]),
     }
     if curve["t"]:
         mean = np.array(curve["mean"])
@@ -320,10 +384,29 @@ def analyse_pacing(runs: list[Run]) -> tuple[dict[str, Any], dict[tuple[bool, in
     return result, clean
 
 
+def provenance(path: Path = SCENARIO) -> dict[str, int]:
+    """How many of the scenario's values come from the dissertation, from Dong's agent, or are chosen.
+
+    Read from the comments of its lines that give numbers: "# seed ..." (a line of the dissertation),
+    "# agent: ..." (the author's priming agent), "# chosen ..." (ours); such a line with none of them is
+    "unsaid". A line that gives several numbers counts once.
+    """
+    counts = {"seed": 0, "agent": 0, "chosen": 0, "unsaid": 0}
+    for line in path.read_text().splitlines():
+        code, _, comment = line.partition("#")
+        value = re.sub(r'"[^"]*"', "", code.split("=", 1)[1]) if "=" in code else ""  # numbers, not names
+        if not any(ch.isdigit() for ch in value):
+            continue
+        tag = comment.strip().split(":")[0].split(" ")[0].lower()
+        counts[tag if tag in counts else "unsaid"] += 1
+    return counts
+
+
 def analyse(runs: dict[str, list[Run]], out: Path, size: Size) -> dict[str, Any]:
     """Both pacings' tables, figures, CSV and summary in `out`."""
     summary: dict[str, Any] = {"size": {"trials": size.trials, "control_trials": size.control_trials,
-                                        "blanks": list(size.blanks), "rate": size.rate}, "pacings": {}}
+                                        "blanks": list(size.blanks), "rate": size.rate}, "pacings": {},
+                               "provenance": provenance()}
     clean: dict[str, dict[tuple[bool, int], list[Trial]]] = {}
     for pacing, pacing_runs in runs.items():
         summary["pacings"][pacing], clean[pacing] = analyse_pacing(pacing_runs)
@@ -338,6 +421,10 @@ def analyse(runs: dict[str, list[Run]], out: Path, size: Size) -> dict[str, Any]
 def text(summary: dict[str, Any]) -> str:
     """Table 4, Table 5, the trend, timing and claims beside the dissertation's, as text."""
     lines: list[str] = []
+    if "provenance" in summary:
+        p = summary["provenance"]
+        lines.append(f"values of scenarios/priming.toml: {p['seed']} from the dissertation, {p['agent']} from Dong's "
+                     f"agent, {p['chosen']} chosen, {p['unsaid']} unsaid (each line's comment names its source)")
     for pacing, result in summary["pacings"].items():
         configs = result["configurations"]
         blanks = sorted({int(n.rsplit("blank", 1)[1]) for n in configs})
@@ -357,6 +444,8 @@ def text(summary: dict[str, Any]) -> str:
             cells = [f"{_fmt(configs[config_name(False, b)].get(key))} ({TABLE5[which][b]:.2f})" for b in blanks]
             lines.append(f"{label:14s}" + "".join(f"{x:>16s}" for x in cells))
         for key, label in (("amplitude_mm", "wrong way mm"), ("onset_after_mask", "onset (ticks)"),
+                           ("prime_plan_after_prime", "prime plan"), ("mask_plan_after_mask", "mask plan"),
+                           ("tension_other_at_start", "tension other"), ("tension_own_at_start", "tension own"),
                            ("arrival_after_mask", "arrival"), ("running_time_std", "arrival std"),
                            ("no_arrival", "no arrival"), ("largest_tick_lag", "largest lag")):
             for consistent in (True, False):
@@ -428,13 +517,16 @@ def _plot(clean: dict[str, dict[tuple[bool, int], list[Trial]]], summary: dict[s
 def _write_csv(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: Path) -> None:
     with open(out / "priming_trials.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["pacing", "consistent", "blank", "trial", "target", "prime_onset", "mask_onset", "start",
-                    "arrived", "running_time", "amplitude_mm"])
+        w.writerow(["pacing", "consistent", "blank", "trial", "target", "prime_onset", "mask_onset", "prime_plan",
+                    "mask_plan", "start", "tension_own", "tension_other", "arrived", "running_time", "amplitude_mm"])
         for pacing, by_config in clean.items():
             for (consistent, blank), trials in sorted(by_config.items()):
                 for t in trials:
-                    w.writerow([pacing, consistent, blank, t.index, t.target, t.prime_onset, t.mask_onset, t.start,
-                                t.arrived, t.running_time, round(t.amplitude() * 1000, 4)])
+                    own = next((p["tension"] for p in t.plans if p["own"]), None)
+                    other = next((p["tension"] for p in t.plans if not p["own"]), None)
+                    w.writerow([pacing, consistent, blank, t.index, t.target, t.prime_onset, t.mask_onset, t.prime_plan,
+                                t.mask_plan, t.start, own, other, t.arrived, t.running_time,
+                                round(t.amplitude() * 1000, 4)])
     with open(out / "fig28.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["pacing", "consistent", "blank", "ticks_since_prime", "mean_mm", "std_mm", "trials"])

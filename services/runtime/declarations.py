@@ -46,15 +46,15 @@ def read(path: Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
         base_path = SCENARIOS / f"{base_name}.toml"
     if base_path in (*_seen, path):
         raise DeclarationError(f"{path}: agent.extends: {base_name!r} extends itself in a cycle")
-    return _overlay(read(base_path, (*_seen, path)), raw)
+    return overlay(read(base_path, (*_seen, path)), raw)
 
 
-def _overlay(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+def overlay(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     """`top` over `base`: tables merge recursively, anything else is replaced."""
     merged = dict(base)
     for key, value in top.items():
         if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = _overlay(merged[key], value)
+            merged[key] = overlay(merged[key], value)
         else:
             merged[key] = value
     return merged

@@ -144,9 +144,14 @@ class RunningPlan:
     force: float = 0.0  # ch. 7: the force the behavior specified for its own plan (N), for the whole movement
     own: bool = False  # ch. 7: the selected behavior's own plan (its final check point ends the movement)
 
+    name: str = ""  # ch. 7: its name among the plans (its template's, or with "#2" for a template's second plan)
+
     def power(self, tick: int) -> float:
-        """What scales its commands on declared lines: 1, or (ch. 7) its tension plus the behavior's force."""
-        return 1.0 if self.tension is None else self.tension.value(tick) + self.force
+        """What scales its commands on declared lines: 1, or (ch. 7) its tension's force, and for the
+        behavior's own plan at least the behavior's force (Dong's ``pointingMPT.update``)."""
+        if self.tension is None:
+            return 1.0
+        return max(self.tension.force(tick), self.force) if self.own else self.tension.force(tick)
 
 
 class SmsCore(Core):
@@ -182,7 +187,7 @@ class SmsCore(Core):
                 have = ", ".join(n for n, net in self.networks.items() if net.priming is not None) or "none"
                 raise ValueError(f"priming.expected: {name!r} is no template with a [priming] table (have: {have})")
         self.plans: dict[str, RunningPlan] = {}
-        self.cues: dict[str, bool] = {}  # ch. 7: whether each pre-selected template's cue held in the last frame
+        self.cues: dict[str, tuple[bool, ...]] = {}  # ch. 7: which of each pre-selected template's cues held last frame
         self.events: list[dict[str, Any]] = []  # ch. 7: what priming did this step (published on `priming`)
         self.pose: Pose | None = None
         self.dorsal: dict[str, Any] = {}
@@ -258,33 +263,46 @@ class SmsCore(Core):
 
     # ----- motor priming (ch. 7) -----------------------------------------------------------
     def _prime(self) -> None:
-        """The newest frame may prime: a pre-selected template's cue onset specifies a ready plan.
+        """The newest frame may prime: the onset of a pre-selected template's cue specifies a ready plan.
 
-        Only an onset primes (the cue absent in the frame before), only while no movement runs
-        (the SMS is not preparing what it is executing), and one ready plan per template; a ready
-        plan no behavior started within ``wait_limit`` ticks is given up.
+        Every onset of an awaited target (a cue absent in the frame before) specifies one, while no
+        movement runs (the SMS is not preparing what it is executing): the prime's disk and the mask's
+        ring are two targets, so at the same place (consistent) as at opposite ones (inconsistent) two
+        plans wait, each with its own tension. A ready plan no behavior started within ``wait_limit``
+        ticks is given up.
         """
         p = self.params.priming
         moving = any(not r.ready and not r.stopped for r in self.plans.values())
+        for name, r in list(self.plans.items()):
+            if r.ready and self.tick - r.started > p.wait_limit:
+                del self.plans[name]
+                self.events.append({"event": "given_up", "plan": name, "tick": self.tick})
         for template in p.expected:
             network = self.networks[template]
             assert network.priming is not None
             inputs = network.input_values(self.dorsal)
-            fires = network.priming.fires(inputs)
-            onset = fires and not self.cues.get(template, False)
-            self.cues[template] = fires
-            current = self.plans.get(template)
-            if current is not None and current.ready and self.tick - current.started > p.wait_limit:
-                del self.plans[template]
-                self.events.append({"event": "given_up", "plan": template, "tick": self.tick})
-                current = None
-            if onset and not moving and (current is None or current.stopped):
-                self.plans[template] = self._primed_plan(template, dict(inputs), ready=True)
-                event = {"event": "primed", "plan": template, "tick": self.tick, "frame_tick": self.frame_tick}
+            holding = network.priming.holding(inputs)
+            before = self.cues.get(template, (False,) * len(holding))
+            self.cues[template] = holding
+            onsets = sum(now and not was for now, was in zip(holding, before, strict=True))
+            for _ in range(onsets if not moving else 0):
+                name = self._free_name(template)
+                self.plans[name] = self._primed_plan(template, dict(inputs), ready=True, name=name)
+                event = {"event": "primed", "plan": name, "tick": self.tick, "frame_tick": self.frame_tick}
                 self.events.append(event)
 
+    def _free_name(self, template: str) -> str:
+        """A name for a new plan of `template`: its own, else "<template>#k"; a stopped plan's name is free."""
+        k = 1
+        while True:
+            name = template if k == 1 else f"{template}#{k}"
+            held = self.plans.get(name)
+            if held is None or held.stopped:
+                return name
+            k += 1
+
     def _primed_plan(
-        self, template: str, inputs: dict[str, float], ready: bool, behavior: dict | None = None
+        self, template: str, inputs: dict[str, float], ready: bool, behavior: dict | None = None, name: str = ""
     ) -> RunningPlan:
         """A plan of a pre-selected template, its values specified from `inputs`; tension 0 from now."""
         network = self.networks[template]
@@ -296,6 +314,7 @@ class SmsCore(Core):
         running = RunningPlan(template, dict(behavior or {}), plan, specified, self.tick)
         running.tension = Tension(self.params.priming.tension, self.tick)
         running.ready = ready
+        running.name = name or template
         return running
 
     def _start_movement(self, template: str, behavior: dict[str, Any]) -> None:
@@ -309,16 +328,19 @@ class SmsCore(Core):
         """
         if any(not r.ready and not r.stopped for r in self.plans.values()):
             return  # already executing
-        own = self.plans.get(template)
-        if own is None or not own.ready:
+        ready = [r for r in self.plans.values() if r.ready and r.template == template]
+        # Its own is the newest: the behavior was recruited by the target in view now (the mask), line 1559.
+        own = max(ready, key=lambda r: r.started) if ready else None
+        if own is None:
             network = self.networks[template]
             inputs = network.input_values(self.dorsal)
             assert network.priming is not None
             if not network.priming.fires(inputs):
                 self.events.append({"event": "unspecified", "plan": template, "tick": self.tick})
                 return
-            own = self._primed_plan(template, inputs, False, behavior)
-            self.plans[template] = own
+            name = self._free_name(template)
+            own = self._primed_plan(template, inputs, False, behavior, name=name)
+            self.plans[name] = own
         own.behavior = dict(behavior)
         own.own = True
         force = (behavior.get("bindings") or {}).get("force")
@@ -333,7 +355,7 @@ class SmsCore(Core):
             r.ready = False
             r.started = self.tick
             self.events.append({"event": "started", "plan": name, "tick": self.tick, "tension": r.tension.at_start,
-                                "force": r.force, "own": r.own})
+                                "force": r.force, "power": r.power(self.tick), "own": r.own})
 
     def _report_priming(self, outputs: Outputs) -> None:
         """This step's priming message: every plan's state, tension and power, and what happened."""
@@ -519,7 +541,7 @@ class SmsCore(Core):
         """
         for r in running:
             r.stopped = True
-            self.events.append({"event": event, "plan": r.template, "tick": self.tick, "own": r.own})
+            self.events.append({"event": event, "plan": r.name or r.template, "tick": self.tick, "own": r.own})
         outputs.update(self._halt())
         return outputs
 

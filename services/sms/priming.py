@@ -13,17 +13,25 @@ things, each written here as data the core interprets:
   behavior, specifies a *ready* motor plan, which waits to run;
 - *tension* (``Tension``): "0 by default" when the plan is created; while it waits it
   "accumulates its desire to run by adding to the value of tension"; once it runs it
-  "releases its tension" (line 1514-1517), both quickly ("even at an interval of 1 ms,
-  change in tension is still observable"). The chapter gives the shape, not the numbers:
-  here the rise is linear in the waiting time (``rise`` per tick, up to ``limit``) and the
-  fall exponential with a half-life (``half_life`` ticks); all three are calibrated, not the
-  dissertation's.
+  "releases its tension" (lines 1514-1517), both quickly ("even at an interval of 1 ms,
+  change in tension is still observable"). The chapter gives the shape, not the numbers.
+  They and the function's shape are those of Dong's own priming agent (CognitiveComputing-
+  ResearchGroup/priming-sim, branch origLIDA): a waiting plan's n-th tick adds
+  ``growth - slowing * n`` (never less than 0; ``pointingMPT.addTesion``, theta2 = 14.5,
+  theta1 = -0.1), so the rise is quick at first and slows, and stops after 145 ticks at 1044;
+  a running plan loses ``release`` a tick down to 0 (8; ``PrimingSensoryMotorSystem.
+  TENSION_REMOVED_PERRUN``). So the difference between two plans' tensions depends on how long
+  each waited, not only on how much earlier one was made: the mind's latencies count.
 
 When the selected behavior arrives it starts every ready plan, and gives its own plan a
 specified force (``force``) that lasts the whole movement; the tension's force dies away.
-A plan's *power* is its tension plus that force; its commands on a declared line send their
-motor maps scaled by its power, and the forces of all running plans on one motor add up
-(line 1547: "the total force applied from the different commands will be combined").
+A plan's *power* is its tension's force, ``to_force`` per unit of tension (0.02;
+``pointingMPT.TENSION_TO_FORCE_RATE``); the behavior's own plan has at least the behavior's
+force (``pointingMPT.update``: a selected plan's force below ``MOVING_FORCE_DEF`` = 10 is raised
+to it). Its commands on a declared line send their motor maps scaled by its power, and the
+forces of all running plans on one motor add up (line 1547: "the total force applied from the
+different commands will be combined"). Power is in the agent's units of force; each network's
+command maps one unit to newtons on its motor.
 """
 
 from __future__ import annotations
@@ -34,20 +42,28 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class TensionParams:
-    """How a motor plan's tension rises while it waits and falls once it runs (calibrated, ours)."""
+    """How a motor plan's tension rises while it waits and falls once it runs (Dong's priming agent's values)."""
 
-    rise: float = 0.2  # tension (N) gained per tick of waiting: linear in the waiting time
-    limit: float = 1000.0  # N, the most tension a waiting plan accumulates
-    half_life: float = 15.0  # ticks for a running plan's tension to halve
+    growth: float = 14.5  # tension the first tick of waiting adds, less `slowing` each further tick (theta2)
+    slowing: float = 0.1  # how much less each further tick of waiting adds (-theta1); 0: a linear rise
+    release: float = 8.0  # tension a running plan loses per tick, down to 0 (TENSION_REMOVED_PERRUN)
+    to_force: float = 0.02  # force per unit of tension (TENSION_TO_FORCE_RATE)
 
     def check(self) -> None:
-        """Reject a tension that cannot rise or fall."""
-        if not (math.isfinite(self.rise) and self.rise >= 0):
-            raise ValueError(f"rise: expected a number >= 0 (N per tick), got {self.rise!r}")
-        if not (math.isfinite(self.limit) and self.limit >= 0):
-            raise ValueError(f"limit: expected a number >= 0 (N), got {self.limit!r}")
-        if not (math.isfinite(self.half_life) and self.half_life > 0):
-            raise ValueError(f"half_life: expected a number > 0 (ticks), got {self.half_life!r}")
+        """Reject a tension that cannot rise or fall, naming the key."""
+        for name in ("growth", "slowing", "release", "to_force"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: expected a number >= 0, got {value!r}")
+        if self.release == 0:
+            raise ValueError("release: expected a number > 0 (tension per tick), got 0: a plan would never let go")
+
+    def waited(self, ticks: int) -> float:
+        """The tension after `ticks` ticks of waiting: the sum of what each tick added."""
+        if ticks <= 0 or self.growth == 0:
+            return 0.0
+        n = ticks if self.slowing == 0 else min(ticks, math.floor(self.growth / self.slowing))
+        return n * self.growth - self.slowing * n * (n + 1) / 2.0
 
 
 @dataclass(frozen=True)
@@ -56,7 +72,7 @@ class PrimingParams:
 
     expected: list[str] = field(default_factory=list)  # templates the instructions' expectation pre-selects
     tension: TensionParams = TensionParams()  # how a plan's tension rises while it waits and falls once it runs
-    force: float = 1.5  # N, the behavior's specified force for its own plan, lasting the whole movement
+    force: float = 10.0  # the behavior's specified force for its own plan, all the movement (MOVING_FORCE_DEF)
     wait_limit: int = 2000  # ticks a ready plan waits for a behavior before it is given up
     movement_limit: int = 1500  # ticks a movement may run without its own plan arriving before it is abandoned
 
@@ -70,7 +86,7 @@ class PrimingParams:
         if not all(isinstance(t, str) and t for t in self.expected):
             raise ValueError(f"expected: expected a list of template names, got {self.expected!r}")
         if not (math.isfinite(self.force) and self.force >= 0):
-            raise ValueError(f"force: expected a number >= 0 (N), got {self.force!r}")
+            raise ValueError(f"force: expected a number >= 0 (the agent's units of force), got {self.force!r}")
         for name in ("wait_limit", "movement_limit"):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
@@ -98,11 +114,14 @@ class Tension:
 
     def waiting(self, tick: int) -> float:
         """The tension of a plan still waiting at `tick`: 0 when created, rising with the wait."""
-        p = self.params
-        return min(p.limit, p.rise * max(0, tick - self.created))
+        return self.params.waited(tick - self.created)
 
     def value(self, tick: int) -> float:
-        """The tension at `tick`: rising while it waits, halving every ``half_life`` ticks once it runs."""
+        """The tension at `tick`: rising while it waits, falling by ``release`` a tick once it runs."""
         if self.started is None:
             return self.waiting(tick)
-        return self.at_start * 0.5 ** (max(0, tick - self.started) / self.params.half_life)
+        return max(0.0, self.at_start - self.params.release * max(0, tick - self.started))
+
+    def force(self, tick: int) -> float:
+        """The force its tension gives the plan's commands at `tick`."""
+        return self.params.to_force * self.value(tick)

@@ -203,17 +203,23 @@ class CodeletSpec:
 class PrimingSpec:
     """The target a pre-selected template awaits (ch. 7): when it appears, a ready plan is specified.
 
-    ``cue`` is a condition on the network's inputs (the dorsal data: "a red stimulus at the
-    up-right place"); ``bind`` gives each command value it specifies an expression of the
-    inputs (the place's position), evaluated on the data of the cue's onset.
+    ``cues`` are conditions on the network's inputs, one per stimulus that is the awaited target
+    (the dorsal data: "a red disk at the up-right place", "a red ring there"): each one's onset
+    specifies a plan, so a ring that replaces a disk at once is a new target as much as one that
+    comes after a blank. ``bind`` gives each command value it specifies an expression of the
+    inputs (the place's position), evaluated on the data of the onset.
     """
 
-    cue: Expression
+    cues: tuple[Expression, ...]
     bind: tuple[tuple[str, Expression], ...]
 
     def fires(self, inputs: Mapping[str, float]) -> bool:
-        """Whether the awaited target is in the data."""
-        return self.cue.truth(inputs)
+        """Whether an awaited target is in the data."""
+        return any(cue.truth(inputs) for cue in self.cues)
+
+    def holding(self, inputs: Mapping[str, float]) -> tuple[bool, ...]:
+        """Which of the cues hold in the data (an onset is one that did not in the frame before)."""
+        return tuple(cue.truth(inputs) for cue in self.cues)
 
     def values(self, inputs: Mapping[str, float]) -> dict[str, float]:
         """The command values the data specifies."""
@@ -645,17 +651,22 @@ def _codelet(r: _Reader, spec: Any, known: set[str], taken: dict) -> CodeletSpec
 
 
 def _priming(r: _Reader, spec: Any, inputs: set[str], values: Mapping[str, float]) -> PrimingSpec:
-    """The ``[priming]`` table: the cue (on the inputs) and the values its data binds."""
+    """The ``[priming]`` table: the cue or cues (on the inputs) and the values their data binds."""
     where = "priming"
     table = r.table(spec, where)
     r.keys(table, where, ("cue", "bind", "doc"), ("cue",))
-    cue = r.expression(table["cue"], f"{where}.cue", inputs)
+    given = table["cue"]
+    listed = given if isinstance(given, list) else [given]
+    if not listed:
+        raise r.fail(f"{where}.cue", "expected a condition or a list of conditions, got an empty list")
+    cues = tuple(r.expression(e, f"{where}.cue[{i}]" if isinstance(given, list) else f"{where}.cue", inputs)
+                 for i, e in enumerate(listed))
     bind = []
     for name, expr in r.table(table.get("bind", {}), f"{where}.bind").items():
         if name not in values:
             raise r.fail(f"{where}.bind.{name}", f"not a value of this template; values: {', '.join(values) or 'none'}")
         bind.append((name, r.expression(expr, f"{where}.bind.{name}", inputs)))
-    return PrimingSpec(cue, tuple(bind))
+    return PrimingSpec(cues, tuple(bind))
 
 
 def _wire_list(r: _Reader, raw: Any) -> list[tuple[str, str, str, str]]:

@@ -11,14 +11,14 @@ from __future__ import annotations
 import pytest
 
 from recorder.timing import timing_of
-from services.runtime.declarations import _overlay, read
+from services.runtime.declarations import overlay, read
 from services.runtime.inprocess import InProcessMind
 from services.runtime.paths import SCENARIOS
 from services.runtime.wiring import wiring
 
 
 def stop_timing(changes: dict):
-    declaration = _overlay(read(SCENARIOS / "stop.toml"), changes)
+    declaration = overlay(read(SCENARIOS / "stop.toml"), changes)
     return timing_of(InProcessMind.build(wiring(), declaration, seed=0).run(1300), "stop")
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.runtime.declarations import _overlay, read
+from services.runtime.declarations import overlay, read
 from services.runtime.inprocess import InProcessMind
 from services.runtime.paths import SCENARIOS
 from services.runtime.wiring import wiring
@@ -19,7 +19,7 @@ TRIALS = {"sim": {"trials": {"enabled": True, "hold_ticks": 1000}}, "sms": {"res
 
 
 def run(changes: dict, ticks: int) -> list:
-    declaration = _overlay(read(SCENARIOS / "grip.toml"), changes)
+    declaration = overlay(read(SCENARIOS / "grip.toml"), changes)
     return InProcessMind.build(wiring(), declaration, seed=0, validate=True).run(ticks)
 
 

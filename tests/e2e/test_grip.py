@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from services.runtime.declarations import _overlay, read
+from services.runtime.declarations import overlay, read
 from services.runtime.inprocess import InProcessMind
 from services.runtime.paths import ROOT, SCENARIOS
 from services.runtime.wiring import wiring
@@ -35,7 +35,7 @@ def test_the_grip_succeeds_and_holding_is_broadcast(lockstep_runs):
 
 
 def test_with_no_object_stuck_is_broadcast_and_the_arm_retracts_home():
-    declaration = _overlay(read(SCENARIOS / "grip.toml"), {"sim": {"take_away_at": 400}})
+    declaration = overlay(read(SCENARIOS / "grip.toml"), {"sim": {"take_away_at": 400}})
     messages = InProcessMind.build(wiring(), declaration, seed=0).run(4000)
     points = _broadcast_points(messages)
     assert "stuck" in points and "holding" not in points

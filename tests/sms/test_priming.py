@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SCHEMA = jsonschema_rs.validator_for(json.loads((ROOT / "schemas" / "priming.json").read_text()))
 D = 0.1 / math.sqrt(2)  # the places' coordinates (m)
 TEMPLATES = {"point_ur": "point_ur", "point_dl": "point_dl"}
+N_PER_UNIT = 0.15  # the networks' newtons per unit of a plan's power (point_ur.toml, point_dl.toml)
 
 
 def msg(body: dict, tick: int) -> Message:
@@ -60,31 +61,50 @@ def forces(out: dict) -> dict[str, float]:
 
 # ----- tension ------------------------------------------------------------------------------
 def test_tension_is_zero_when_created_rises_while_waiting_and_falls_once_running():
-    t = Tension(TensionParams(rise=0.2, half_life=10.0), created=100)
+    t = Tension(TensionParams(), created=100)
     assert t.value(100) == 0.0  # "set to 0 by default" when created
-    waiting = [t.value(k) for k in range(100, 160, 10)]
+    waiting = [t.value(k) for k in range(100, 240, 10)]
     assert all(b > a for a, b in zip(waiting, waiting[1:], strict=False))  # rises while it waits
     assert t.value(101) > t.value(100)  # observable even at 1 ms
     t.start(150)
     at_start = t.value(150)
-    assert at_start == pytest.approx(10.0)
-    running = [t.value(k) for k in range(150, 220, 10)]
-    assert all(b < a for a, b in zip(running, running[1:], strict=False))  # falls once it runs
+    running = [t.value(k) for k in range(150, 260, 10)]
+    assert all(b < a for a, b in zip(running, running[1:], strict=False)) or running[-1] == 0.0  # falls once it runs
     assert t.value(151) < at_start
-    assert t.value(150 + 100) < 0.01 * at_start  # and quickly: gone within ten half-lives
+    assert t.value(150 + 200) == 0.0  # and quickly: all of it let go, never below 0
 
 
-def test_tension_is_a_function_of_the_waiting_time():
-    early, late = Tension(TensionParams(), created=0), Tension(TensionParams(), created=30)
-    early.start(200)
-    late.start(200)
-    assert early.value(200) > late.value(200)  # the plan that waited longer has more
-    assert Tension(TensionParams(rise=1.0, limit=5.0), 0).value(100) == 5.0  # up to its limit
+def test_tension_rises_quickly_at_first_then_slower_and_stops():
+    """The shape of Dong's agent: the n-th tick of waiting adds growth - slowing * n (never less than 0)."""
+    p = TensionParams(growth=14.5, slowing=0.1)
+    assert p.waited(1) == pytest.approx(14.4)
+    assert p.waited(2) - p.waited(1) == pytest.approx(14.3)
+    assert p.waited(300) == p.waited(145) == pytest.approx(1044.0)  # it stops rising
+    gains = [p.waited(k + 10) - p.waited(k) for k in range(0, 140, 10)]
+    assert all(b < a for a, b in zip(gains, gains[1:], strict=False))  # slower and slower
+    assert TensionParams(growth=2.0, slowing=0.0).waited(50) == pytest.approx(100.0)  # slowing 0: linear
+    assert TensionParams(growth=0.0).waited(50) == 0.0  # growth off: no tension at all
+
+
+def test_two_plans_tensions_differ_by_how_long_each_waited_not_only_by_the_gap():
+    """With the rise slowing, the same 40 ticks between two plans weigh less the longer both wait."""
+    p = TensionParams()
+    soon = p.waited(100) - p.waited(60)
+    late = p.waited(130) - p.waited(90)
+    assert soon > late > 0
+
+
+def test_a_running_plan_lets_go_of_its_tension_at_its_release_rate():
+    t = Tension(TensionParams(release=8.0), created=0)
+    t.start(100)
+    assert t.value(101) == pytest.approx(t.at_start - 8.0)
+    assert t.force(101) == pytest.approx(0.02 * (t.at_start - 8.0))
 
 
 @pytest.mark.parametrize(
     ("field", "value", "message"),
-    [("rise", -1.0, "tension.rise"), ("half_life", 0.0, "tension.half_life"), ("force", -1.0, "force")],
+    [("growth", -1.0, "tension.growth"), ("release", 0.0, "tension.release"),
+     ("to_force", float("nan"), "tension.to_force"), ("force", -1.0, "force")],
 )
 def test_bad_priming_parameters_name_the_key(field, value, message):
     kwargs = {"force": value} if field == "force" else {"tension": TensionParams(**{field: value})}
@@ -127,58 +147,60 @@ def test_without_an_expectation_nothing_is_primed():
 
 
 def test_the_behavior_starts_every_ready_plan_and_gives_its_own_the_force():
-    sms = core(force=1.5)
+    sms = core(force=10.0)
     step(sms, 5, dorsal(red_disk_ur=1, green_disk_dl=1))  # prime: red up-right
     step(sms, 15, dorsal())  # blank
     step(sms, 25, dorsal(red_ring_dl=1, green_ring_ur=1))  # mask (inconsistent): red down-left
     assert sms.plans["point_ur"].ready and sms.plans["point_dl"].ready
-    out = step(sms, 225, dorsal(red_ring_dl=1, green_ring_ur=1), action="point_dl")
+    out = step(sms, 105, dorsal(red_ring_dl=1, green_ring_ur=1), action="point_dl")
     ur, dl = sms.plans["point_ur"], sms.plans["point_dl"]
     assert not ur.ready and not dl.ready  # both started
-    assert dl.own and dl.force == 1.5 and ur.force == 0.0
+    assert dl.own and dl.force == 10.0 and ur.force == 0.0
     assert ur.tension.at_start > dl.tension.at_start  # the prime's plan waited longer
     started = [e for e in out["priming"][0]["events"] if e["event"] == "started"]
     assert {e["plan"] for e in started} == {"point_ur", "point_dl"}
     f = forces(out)
-    assert f["force_ur"] == pytest.approx(ur.tension.at_start)  # the tension's force
-    assert f["force_dl"] == pytest.approx(dl.tension.at_start + 1.5)  # plus the behavior's
+    assert f["force_ur"] == pytest.approx(N_PER_UNIT * 0.02 * ur.tension.at_start)  # the tension's force
+    assert f["force_dl"] == pytest.approx(N_PER_UNIT * max(0.02 * dl.tension.at_start, 10.0))  # at least the behavior's
 
 
 def test_forces_of_plans_on_one_motor_add_up():
     """Two plans of one motor: a network whose command drives force_ur, twice."""
     sms = core()
-    text = (ROOT / "services/sms/networks/point_dl.toml").read_text().replace('force_dl = 1.0', 'force_ur = 0.5')
+    text = (ROOT / "services/sms/networks/point_dl.toml").read_text().replace('force_dl = 0.15', 'force_ur = 0.075')
     sms.networks["point_dl"] = parse_network(text, "twin.toml", VOCABULARY)
     step(sms, 5, dorsal(red_disk_ur=1))
     step(sms, 25, dorsal(red_ring_dl=1))
     out = step(sms, 200, dorsal(red_ring_dl=1), action="point_dl")
     ur, dl = sms.plans["point_ur"], sms.plans["point_dl"]
-    expected = ur.power(200) * 1.0 + dl.power(200) * 0.5
+    expected = ur.power(200) * 0.15 + dl.power(200) * 0.075
     (command,) = [c for m in out["motor"] for c in m["commands"] if c["motor"] == "force_ur"]
     assert command["value"] == pytest.approx(expected)
     assert out["motor"][0]["modules"]["finger"] == "point_ur.reach+point_dl.reach"
 
 
 def test_the_tension_force_dies_away_and_the_behaviors_lasts():
-    sms = core(force=1.5, tension=TensionParams(rise=0.2, half_life=10.0))
+    sms = core(force=10.0)
     step(sms, 5, dorsal(red_disk_ur=1))
     step(sms, 25, dorsal(red_ring_dl=1))
-    first = forces(step(sms, 200, dorsal(red_ring_dl=1), action="point_dl"))
+    first = forces(step(sms, 100, dorsal(red_ring_dl=1), action="point_dl"))
     later = forces(step(sms, 300, dorsal((-0.02, -0.02), red_ring_dl=1)))
-    assert first["force_ur"] > 30 and later["force_ur"] < 0.05  # the prime's plan: tension only, gone
-    assert later["force_dl"] == pytest.approx(1.5, abs=0.05)  # the behavior's force stays
+    assert first["force_ur"] > 0.15 * 10.0 and later["force_ur"] == 0.0  # the prime's plan: tension only, gone
+    assert first["force_dl"] > 0.15 * 10.0  # the mask's plan starts above the behavior's force, by its tension
+    assert later["force_dl"] == pytest.approx(0.15 * 10.0)  # then the behavior's force stays
 
 
 def test_the_movement_ends_when_the_behaviors_plan_arrives():
     sms = core()
     step(sms, 5, dorsal(red_disk_ur=1))
-    step(sms, 25, dorsal(red_ring_ur=1))  # consistent: the same place, no second plan
-    assert list(sms.plans) == ["point_ur"]
-    step(sms, 200, dorsal(red_ring_ur=1), action="point_ur")
+    step(sms, 25, dorsal(red_ring_ur=1))  # consistent: the same place, a second target there
+    assert list(sms.plans) == ["point_ur", "point_ur#2"]  # no special case: two plans wait
+    out = step(sms, 200, dorsal(red_ring_ur=1), action="point_ur")
+    assert sms.plans["point_ur#2"].own and not sms.plans["point_ur"].own  # its own: the newest, the mask's
     out = step(sms, 400, dorsal((D - 0.005, D - 0.005), red_ring_ur=1))  # within 10 mm
     assert forces(out) == {"force_ur": 0.0}
-    assert sms.plans["point_ur"].stopped
-    assert [e["event"] for e in out["priming"][0]["events"]] == ["ended"]
+    assert sms.plans["point_ur"].stopped and sms.plans["point_ur#2"].stopped
+    assert [e["event"] for e in out["priming"][0]["events"]] == ["ended", "ended"]
     again = step(sms, 405, dorsal((D - 0.005, D - 0.005), red_ring_ur=1), action="point_ur")
     assert forces(again) == {"force_ur": 0.0}  # a late duplicate of the behavior: a fresh plan, there at once
     assert sms.plans["point_ur"].stopped
@@ -202,7 +224,7 @@ def test_the_original_sms_specifies_at_the_behavior_and_ignores_the_prime():
         sms = core(expected=())
         step(sms, 5, dorsal(**({prime: 1} if prime else {})))
         outs[name] = forces(step(sms, 200, dorsal(red_ring_ur=1), action="point_ur"))
-    assert outs["consistent"] == outs["inconsistent"] == outs["control"] == {"force_ur": 1.5}  # the behavior's force
+    assert outs["consistent"] == outs["inconsistent"] == outs["control"] == {"force_ur": pytest.approx(1.5)}
 
 
 def test_a_ready_plan_no_behavior_starts_is_given_up():

@@ -134,13 +134,14 @@ def _experiment(args: argparse.Namespace) -> int:
         raise SystemExit("lida experiment: --blocks and --repetitions are the lift experiment's")
     if args.name != "push" and args.seeds is not None:
         raise SystemExit("lida experiment: --seeds is the push experiment's")
-    given = [f"--{k.replace('_', '-')}" for k in ("trials", "control_trials", "rate", "pacing") if getattr(args, k)]
+    given = [f"--{k.replace('_', '-')}" for k in ("trials", "control_trials", "rate", "pacing", "no_ablations")
+             if getattr(args, k)]
     if args.name != "priming" and given:
         raise SystemExit(f"lida experiment: {', '.join(given)} belong to the priming experiment")
     if args.name == "priming":
         pacings = None if args.pacing in (None, "both") else (args.pacing,)
         return priming.main(out, args.quick, args.seed, args.port, args.replot, args.trials, args.control_trials,
-                            args.rate, pacings)
+                            args.rate, pacings, not args.no_ablations)
     if args.name == "lift":
         return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions)
     if args.name == "push":
@@ -272,6 +273,10 @@ def parser() -> argparse.ArgumentParser:
     experiment.add_argument("--rate", type=_rate, help="priming: LIDA_RATE of the realtime runs (default 2; --quick 1)")
     experiment.add_argument(
         "--pacing", choices=["realtime", "lockstep", "both"], help="priming: which pacings to run (default both)"
+    )
+    experiment.add_argument(
+        "--no-ablations", action="store_true",
+        help="priming: leave out the ablations (no tension growth; a slower conscious path), lockstep condition sets",
     )
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")

@@ -45,6 +45,8 @@ from .runner import Condition, Run, runs_for, write_variant
 from .trial import example_trial
 
 BLANKS = (0, 10, 20, 30, 40, 50)  # ticks (line 1573)
+LAG_BOUND = 10  # ticks: a realtime trial whose largest lag is past this is run again, and counted
+RERUNS = 3  # rounds of running again before the trials still past the bound are reported missing
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "priming.toml"
 PACINGS = ("realtime", "lockstep")
 #: The scenario's schedule (scenarios/priming.toml and sim.experimenter.PrimingTrials' defaults).
@@ -90,16 +92,24 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "no_tension": {"sms": {"priming": {"tension": {"growth": 0.0}}}},
     "slow_conscious": {"procedural": {"period": 20}},
 }
+ABLATION_TEXT = {
+    "no_tension": "a waiting plan gains no tension; predicted: no wrong way",
+    "slow_conscious": "action selection every 20 ticks, not 10; predicted: a later onset, about the same wrong way "
+    "at blank 0 and less at long blanks",
+}
 
 
 def condition(consistent: bool, blank: int, trials: int, pacing: str = "lockstep", seed: int = 0,
-              rate: float = 1.0, ablation: str | None = None) -> Condition:
-    """One configuration (of the chapter's 12, or of an ablation's) as a condition of the mind."""
+              rate: float = 1.0, ablation: str | None = None, rerun: int = 0) -> Condition:
+    """One configuration (of the chapter's 12, or of an ablation's) as a condition of the mind.
+
+    `rerun` k > 0: the k-th run again of trials that went past the lag bound (their own seed).
+    """
     schedule = {"enabled": True, "trials": trials, "blank": blank, "consistent": consistent}
     layers = overlay({"sim": {"priming": schedule}}, ABLATIONS[ablation] if ablation else {})
     ticks = trials * (FIXATION + PRIME + blank + MOVEMENT + TAIL)
-    name = config_name(consistent, blank) + (f"_{ablation}" if ablation else "")
-    return Condition(name, layers, ticks=ticks, seed=seed, base="priming", pacing=pacing, rate=rate)
+    name = config_name(consistent, blank) + (f"_{ablation}" if ablation else "") + (f"_rerun{rerun}" if rerun else "")
+    return Condition(name, layers, ticks=ticks, seed=seed + 1000 * rerun, base="priming", pacing=pacing, rate=rate)
 
 
 def in_process(cond: Condition, folder: Path) -> PrimingRun:
@@ -143,6 +153,8 @@ class Trial:
     prime_plan: int | None = None  # the tick the SMS made a plan on the prime (the dorsal path)
     mask_plan: int | None = None  # the tick it made one on the mask (the dorsal path again)
     plans: list[dict[str, Any]] = field(default_factory=list)  # what the behavior started: name, own, tension, power
+    lag: int = 0  # the largest tick lag any module's health reported over the trial (realtime; 0 in lockstep)
+    skipped: int = 0  # steps the modules skipped over the trial, by their health
 
     @property
     def running_time(self) -> int | None:
@@ -192,10 +204,13 @@ def trials_of(messages: Iterable[Any]) -> PrimingRun:
     trials: dict[int, Trial] = {}
     events: list[dict[str, Any]] = []
     lags: dict[str, int] = {}
+    healths: dict[str, list[tuple[int, int, int]]] = {}  # module -> (tick, tick_lag, skipped so far)
     for m in messages:
         module, channel = m.key.split("/")[2:4]
         if channel == "health":
-            lags[module] = max(lags.get(module, 0), int(m.body.get("tick_lag", 0)))
+            lag, skipped = int(m.body.get("tick_lag", 0)), int(m.body.get("skipped", 0))
+            lags[module] = max(lags.get(module, 0), lag)
+            healths.setdefault(module, []).append((m.tick, lag, skipped))
         elif channel == "priming":
             events += m.body["events"]
         elif channel == "truth" and module == "sim" and int(m.body.get("trial", -1)) >= 0:
@@ -203,7 +218,24 @@ def trials_of(messages: Iterable[Any]) -> PrimingRun:
     done = [t for t in trials.values() if t.ended >= 0 and t.mask_onset >= 0 and t.ticks]
     for t in done:
         _attach(t, events)
+        _lag(t, healths)
     return PrimingRun(sorted(done, key=lambda t: t.index), lags)
+
+
+def _lag(t: Trial, healths: dict[str, list[tuple[int, int, int]]]) -> None:
+    """The largest tick lag and the steps skipped over the trial, from every module's health.
+
+    Health comes once a second of wall time, so a trial is judged by the reports stamped within it and
+    the first one after it (which covers its end): a lag between reports that has gone by the next is
+    seen in its skipped steps, if the module fell a period or more behind.
+    """
+    begin, end = t.prime_onset - FIXATION, t.arrived if t.arrived >= 0 else t.ticks[-1]
+    for reports in healths.values():
+        before = [r for r in reports if r[0] < begin]
+        covering = [r for r in reports if begin <= r[0] <= end] + [r for r in reports if r[0] > end][:1]
+        if covering:
+            t.lag = max(t.lag, max(r[1] for r in covering))
+            t.skipped += covering[-1][2] - (before[-1][2] if before else 0)
 
 
 def _attach(t: Trial, events: list[dict[str, Any]]) -> None:
@@ -361,18 +393,30 @@ def _welch(a: list[float], b: list[float]) -> float | None:
 
 
 def analyse_pacing(runs: list[Run]) -> tuple[dict[str, Any], dict[tuple[bool, int], list[Trial]]]:
-    """One pacing's tables and claims, and its kept trials by configuration."""
+    """One pacing's tables and claims, and its kept trials by configuration.
+
+    A configuration's trials are those of its run and of its runs again (``condition(rerun=k)``); a trial
+    past ``LAG_BOUND`` is counted and left out, never kept (in lockstep there is no lag).
+    """
     configs: dict[tuple[bool, int], dict[str, Any]] = {}
     clean: dict[tuple[bool, int], list[Trial]] = {}
     lags: dict[str, int] = {}
+    grouped: dict[tuple[bool, int], list[tuple[Run, PrimingRun]]] = {}
     for run in runs:
         data = read_run(run.recording)
-        overlay = run.condition.overlay["sim"]["priming"]
-        key = (overlay["consistent"], overlay["blank"])
-        configs[key] = {**configuration(data.trials), "largest_tick_lag": max(data.lags.values(), default=0)}
-        clean[key] = kept(data.trials)
+        schedule = run.condition.overlay["sim"]["priming"]
+        grouped.setdefault((schedule["consistent"], schedule["blank"]), []).append((run, data))
         for module, lag in data.lags.items():
             lags[module] = max(lags.get(module, 0), lag)
+    for key, pairs in grouped.items():
+        every = [t for _, data in pairs for t in data.trials]
+        within = [t for t in every if t.lag <= LAG_BOUND]
+        rerun = sum(len(data.trials) for run, data in pairs if "_rerun" in run.condition.name)
+        configs[key] = {**configuration(within),
+                        "largest_tick_lag": max((lag for _, d in pairs for lag in d.lags.values()), default=0),
+                        "over_lag_bound": len(every) - len(within), "rerun": rerun,
+                        "largest_trial_lag": max((t.lag for t in every), default=0)}
+        clean[key] = kept(within)
     amplitudes = {key: [t.amplitude() * 1000 for t in ts] for key, ts in clean.items()}
     slope = trend({b: amplitudes[(False, b)] for (c, b) in sorted(clean) if not c})
     result = {
@@ -382,6 +426,33 @@ def analyse_pacing(runs: list[Run]) -> tuple[dict[str, Any], dict[tuple[bool, in
         "largest_tick_lag": lags,
     }
     return result, clean
+
+
+def predictions(name: str, ablated: dict[str, Any], control: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each ablation's prediction (``ABLATION_TEXT``, said before it was run) against what it did, beside the
+    lockstep control: the same mind, trials and seeds but for the ablated parameter."""
+    mine, theirs = ablated["configurations"], control["configurations"]
+    blanks = sorted({int(n.rsplit("blank", 1)[1]) for n in mine if n.startswith("inconsistent")})
+
+    def value(configs: dict[str, Any], blank: int, key: str) -> float:
+        return configs[config_name(False, blank)][key] or 0.0
+
+    if name == "no_tension":
+        amps = [value(mine, b, "amplitude_mm") for b in blanks]
+        return [{"claim": "the wrong way vanishes", "holds": all(a < STRAIGHT for a in amps),
+                 "evidence": f"inconsistent wrong-way mm by blank: {[round(a, 3) for a in amps]} (under {STRAIGHT})"}]
+    later = [value(mine, b, "onset_after_mask") - value(theirs, b, "onset_after_mask") for b in blanks]
+    short, long_ = blanks[0], blanks[-1]
+    amp = {b: (value(mine, b, "amplitude_mm"), value(theirs, b, "amplitude_mm")) for b in (short, long_)}
+    return [
+        {"claim": "the onset comes later", "holds": all(d > 0 for d in later),
+         "evidence": f"onset later than the control's by {[round(d, 1) for d in later]} ticks, blank by blank"},
+        {"claim": f"less wrong way at blank {long_}", "holds": amp[long_][0] < amp[long_][1],
+         "evidence": f"{amp[long_][0]:.2f} mm against the control's {amp[long_][1]:.2f}"},
+        {"claim": f"about the same wrong way at blank {short} (within 30 %)",
+         "holds": abs(amp[short][0] - amp[short][1]) <= 0.3 * max(amp[short][1], 1e-9),
+         "evidence": f"{amp[short][0]:.2f} mm against the control's {amp[short][1]:.2f}"},
+    ]
 
 
 def provenance(path: Path = SCENARIO) -> dict[str, int]:
@@ -402,15 +473,23 @@ def provenance(path: Path = SCENARIO) -> dict[str, int]:
     return counts
 
 
-def analyse(runs: dict[str, list[Run]], out: Path, size: Size) -> dict[str, Any]:
-    """Both pacings' tables, figures, CSV and summary in `out`."""
+def analyse(runs: dict[str, list[Run]], out: Path, size: Size,
+            ablated: dict[str, list[Run]] | None = None) -> dict[str, Any]:
+    """Both pacings' tables, figures, CSV and summary in `out`; and each ablation's, in lockstep."""
     summary: dict[str, Any] = {"size": {"trials": size.trials, "control_trials": size.control_trials,
                                         "blanks": list(size.blanks), "rate": size.rate}, "pacings": {},
                                "provenance": provenance()}
     clean: dict[str, dict[tuple[bool, int], list[Trial]]] = {}
     for pacing, pacing_runs in runs.items():
         summary["pacings"][pacing], clean[pacing] = analyse_pacing(pacing_runs)
+    summary["ablations"] = {}
+    for name, ablation_runs in (ablated or {}).items():
+        summary["ablations"][name], clean[f"ablation_{name}"] = analyse_pacing(ablation_runs)
+        control = summary["pacings"].get("lockstep")
+        if control is not None:
+            summary["ablations"][name]["predictions"] = predictions(name, summary["ablations"][name], control)
     _plot(clean, summary, out)
+    _plot_mechanism(clean, out)
     _write_csv(clean, out)
     example_trial([r for rs in runs.values() for r in rs], out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -429,43 +508,84 @@ def text(summary: dict[str, Any]) -> str:
         configs = result["configurations"]
         blanks = sorted({int(n.rsplit("blank", 1)[1]) for n in configs})
         head = "".join(f"{f'blank {b}':>16s}" for b in blanks)
-        lines += [f"== {pacing} pacing" + (f" (LIDA_RATE {summary['size']['rate']:g})" if pacing == "realtime" else
-                                            " (the control: deterministic but for the finger sensor's seeded noise)"),
-                  "Table 4: trials kept (ours / the chapter's of 1,000)", f"{'':14s}{head}"]
-        for consistent in (True, False):
-            cells = []
-            for b in blanks:
-                c = configs[config_name(consistent, b)]
-                cells.append(f"{c['kept']}/{c['trials']} ({TABLE4[consistent][b]})")
-            lines.append(f"{'consistent' if consistent else 'inconsistent':14s}" + "".join(f"{x:>16s}" for x in cells))
-        lines += ["Table 5: inconsistent, std of the distance across trials (mm; the chapter's in brackets)"]
-        for key, label in (("std_at_max_amplitude", "max amplitude"), ("std_at_arrival", "arrival")):
-            which = "max_amplitude" if key == "std_at_max_amplitude" else "arrival"
-            cells = [f"{_fmt(configs[config_name(False, b)].get(key))} ({TABLE5[which][b]:.2f})" for b in blanks]
-            lines.append(f"{label:14s}" + "".join(f"{x:>16s}" for x in cells))
+        lines += _table(pacing, result, blanks, head, summary)
+    for name, result in summary.get("ablations", {}).items():
+        configs = result["configurations"]
+        blanks = sorted({int(n.rsplit("blank", 1)[1]) for n in configs})
+        lines += [f"== ablation {name} (lockstep): {ABLATION_TEXT[name]}", f"{'':14s}" + "".join(
+            f"{f'blank {b}':>16s}" for b in blanks)]
         for key, label in (("amplitude_mm", "wrong way mm"), ("onset_after_mask", "onset (ticks)"),
-                           ("prime_plan_after_prime", "prime plan"), ("mask_plan_after_mask", "mask plan"),
-                           ("tension_other_at_start", "tension other"), ("tension_own_at_start", "tension own"),
-                           ("arrival_after_mask", "arrival"), ("running_time_std", "arrival std"),
-                           ("no_arrival", "no arrival"), ("largest_tick_lag", "largest lag")):
+                           ("tension_other_at_start", "tension other"), ("tension_own_at_start", "tension own")):
             for consistent in (True, False):
                 cells = [_fmt(configs[config_name(consistent, b)][key]) for b in blanks]
-                tag = "c" if consistent else "i"
-                lines.append(f"{label + ' ' + tag:14s}" + "".join(f"{x:>16s}" for x in cells))
-        t = result["trend"]
-        lines.append(f"wrong-way amplitude against the blank: {t['slope_mm_per_10_ticks']} mm per 10 ticks "
-                     f"(one-sided p {t['p']})")
-        for c in result["claims"]:
-            lines.append(f"  [{'holds' if c['holds'] else 'DOES NOT HOLD'}] {c['claim']}: {c['evidence']}")
-        lags = result["largest_tick_lag"]
-        if lags:
-            lines.append("largest tick lag (health): " + ", ".join(f"{m} {v}" for m, v in sorted(lags.items())))
+                lines.append(f"{label + ' ' + ('c' if consistent else 'i'):14s}" + "".join(f"{x:>16s}" for x in cells))
+        for c in result.get("predictions", []):
+            lines.append(f"  [{'as predicted' if c['holds'] else 'NOT AS PREDICTED'}] {c['claim']}: {c['evidence']}")
         lines.append("")
     return "\n".join(lines)
 
 
+def _table(pacing: str, result: dict[str, Any], blanks: list[int], head: str, summary: dict[str, Any]) -> list[str]:
+    """One pacing's tables."""
+    lines: list[str] = []
+    configs = result["configurations"]
+    lines += [f"== {pacing} pacing" + (f" (LIDA_RATE {summary['size']['rate']:g})" if pacing == "realtime" else
+                                        " (the control: deterministic but for the finger sensor's seeded noise)"),
+              "Table 4: trials kept (ours / the chapter's of 1,000)", f"{'':14s}{head}"]
+    for consistent in (True, False):
+        cells = []
+        for b in blanks:
+            c = configs[config_name(consistent, b)]
+            cells.append(f"{c['kept']}/{c['trials']} ({TABLE4[consistent][b]})")
+        lines.append(f"{'consistent' if consistent else 'inconsistent':14s}" + "".join(f"{x:>16s}" for x in cells))
+    for consistent in (True, False):
+        cells = [f"{configs[config_name(consistent, b)]['over_lag_bound']}, "
+                 f"{configs[config_name(consistent, b)]['rerun']}" for b in blanks]
+        tag = "c" if consistent else "i"
+        lines.append(f"{'past lag ' + tag:14s}" + "".join(f"{x:>16s}" for x in cells))
+    lines.append(f"  (past lag: trials whose largest lag passed {LAG_BOUND} ticks, left out before the discards above,"
+                 " and how many were run again)")
+    lines += ["Table 5: inconsistent, std of the distance across trials (mm; the chapter's in brackets)"]
+    for key, label in (("std_at_max_amplitude", "max amplitude"), ("std_at_arrival", "arrival")):
+        which = "max_amplitude" if key == "std_at_max_amplitude" else "arrival"
+        cells = [f"{_fmt(configs[config_name(False, b)].get(key))} ({TABLE5[which][b]:.2f})" for b in blanks]
+        lines.append(f"{label:14s}" + "".join(f"{x:>16s}" for x in cells))
+    for key, label in (("amplitude_mm", "wrong way mm"), ("onset_after_mask", "onset (ticks)"),
+                       ("prime_plan_after_prime", "prime plan"), ("mask_plan_after_mask", "mask plan"),
+                       ("tension_other_at_start", "tension other"), ("tension_own_at_start", "tension own"),
+                       ("arrival_after_mask", "arrival"), ("running_time_std", "arrival std"),
+                       ("no_arrival", "no arrival"), ("largest_tick_lag", "largest lag")):
+        for consistent in (True, False):
+            cells = [_fmt(configs[config_name(consistent, b)][key]) for b in blanks]
+            tag = "c" if consistent else "i"
+            lines.append(f"{label + ' ' + tag:14s}" + "".join(f"{x:>16s}" for x in cells))
+    t = result["trend"]
+    lines.append(f"wrong-way amplitude against the blank: {t['slope_mm_per_10_ticks']} mm per 10 ticks "
+                 f"(one-sided p {t['p']})")
+    for c in result["claims"]:
+        lines.append(f"  [{'holds' if c['holds'] else 'DOES NOT HOLD'}] {c['claim']}: {c['evidence']}")
+    lags = result["largest_tick_lag"]
+    if lags:
+        lines.append("largest tick lag (health): " + ", ".join(f"{m} {v}" for m, v in sorted(lags.items())))
+    lines.append("")
+    return lines
+
+
 def _fmt(value: Any) -> str:
     return "-" if value is None else f"{value:.2f}"
+
+
+def _past_the_bound(runs: list[Run], round_: int, seed: int, rate: float) -> list[Condition]:
+    """A condition for each configuration with trials past the lag bound: as many trials, run again."""
+    missing: dict[tuple[bool, int], int] = {}
+    for run in runs:
+        schedule = run.condition.overlay["sim"]["priming"]
+        key = (schedule["consistent"], schedule["blank"])
+        past = sum(1 for t in read_run(run.recording).trials if t.lag > LAG_BOUND)
+        made = f"_rerun{round_ - 1}" in run.condition.name if round_ > 1 else "_rerun" not in run.condition.name
+        if made and past:
+            missing[key] = missing.get(key, 0) + past
+    return [condition(c, b, n, "realtime", seed, rate, rerun=round_) for (c, b), n in sorted(missing.items())]
 
 
 def _plot(clean: dict[str, dict[tuple[bool, int], list[Trial]]], summary: dict[str, Any], out: Path) -> None:
@@ -514,6 +634,57 @@ def _plot(clean: dict[str, dict[tuple[bool, int], list[Trial]]], summary: dict[s
     plt.close(fig)
 
 
+def _plot_mechanism(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: Path) -> None:
+    """Where the amplitude comes from (``priming_mechanism.png``), every kept inconsistent trial a point:
+    when the two plans were made and when the behavior started them (from mask onset); the difference of
+    their tensions then against the wrong-way amplitude; and the amplitude against the blank for each set
+    (the pacings and the ablations)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (when, why, blank) = plt.subplots(1, 3, figsize=(13, 3.9))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (name, by_config) in enumerate(sorted(clean.items())):
+        colour = colours[i % len(colours)]
+        trials = [t for (consistent, _), ts in sorted(by_config.items()) if not consistent for t in ts]
+        if not trials:
+            continue
+        jitter = (i - len(clean) / 2) * 0.8
+        for attr, marker, label in (("prime_plan", "v", "prime plan made"), ("mask_plan", "^", "mask plan made"),
+                                    ("start", "o", "behavior starts both")):
+            ticks = [(t.blank, getattr(t, attr), t.mask_onset) for t in trials]
+            points = [(b + jitter, k - onset) for b, k, onset in ticks if k is not None]
+            if points:
+                when.scatter(*zip(*points, strict=True), s=9, marker=marker, color=colour, alpha=0.6,
+                             label=f"{name}: {label}")
+        pairs = [(other["tension"] - own["tension"], t.amplitude() * 1000) for t in trials
+                 for own in [p for p in t.plans if p["own"]][:1] for other in [p for p in t.plans if not p["own"]][:1]]
+        if pairs:
+            why.scatter(*zip(*pairs, strict=True), s=9, color=colour, alpha=0.6, label=name)
+        blanks = sorted({b for (c, b) in by_config if not c})
+        means = [_mean([t.amplitude() * 1000 for t in by_config[(False, b)]]) or 0.0 for b in blanks]
+        blank.plot(blanks, means, marker="o", color=colour, label=name)
+    when.axhline(0, color="k", lw=0.6)
+    when.set_xlabel("blank (ticks)")
+    when.set_ylabel("tick, from mask onset")
+    when.set_title("the dorsal path makes the plans; the conscious path starts them", fontsize=8)
+    when.legend(fontsize=5, ncol=1)
+    why.set_xlabel("tension of the other plan - its own, when started")
+    why.set_ylabel("wrong-way amplitude (mm)")
+    why.set_title("the amplitude follows the tensions' difference", fontsize=8)
+    why.legend(fontsize=6)
+    blank.set_xlabel("blank (ticks)")
+    blank.set_ylabel("mean wrong-way amplitude (mm)")
+    blank.set_title("inconsistent trials, each set", fontsize=8)
+    blank.legend(fontsize=6)
+    for ax in (when, why, blank):
+        ax.grid(alpha=0.3)
+    fig.savefig(out / "priming_mechanism.png", dpi=130, bbox_inches="tight")
+    plt.close(fig)
+
+
 def _write_csv(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: Path) -> None:
     with open(out / "priming_trials.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -547,6 +718,7 @@ def main(
     control_trials: int | None = None,
     rate: float | None = None,
     pacings: tuple[str, ...] | None = None,
+    ablations: bool = True,
 ) -> int:
     """Run the priming experiment (resuming an interrupted one; with replot, reuse its recordings)."""
     size = QUICK if quick else FULL
@@ -556,7 +728,22 @@ def main(
     for pacing in size.pacings:
         print(f"-- {pacing} pacing: {len(size.blanks) * 2} configurations", flush=True)
         runs[pacing] = runs_for(conditions(size, pacing, seed), out / pacing, port, replot, resume=True)
-    summary = analyse(runs, out, size)
+        for k in range(1, RERUNS + 1) if pacing == "realtime" else ():
+            again = _past_the_bound(runs[pacing], k, seed, size.rate)
+            if replot:  # the runs again that were made (a run stopped short may not have made them all)
+                again = [c for c in again if (out / pacing / "recordings" / f"{c.name}.mcap").is_file()]
+            if not again:
+                break
+            print(f"-- realtime: {sum(c.ticks for c in again) // 1000} s of trials past the lag bound "
+                  f"({LAG_BOUND} ticks), run again (round {k})", flush=True)
+            runs[pacing] += runs_for(again, out / pacing, port, replot, resume=True)
+    ablated = {}
+    for name in ABLATIONS if ablations else ():
+        print(f"-- ablation {name} (lockstep): {len(size.blanks) * 2} configurations", flush=True)
+        sets = [condition(c, b, size.control_trials, "lockstep", seed, ablation=name)
+                for c in (True, False) for b in size.blanks]
+        ablated[name] = runs_for(sets, out / f"ablation_{name}", port, replot, resume=True)
+    summary = analyse(runs, out, size, ablated)
     print(text(summary))
     print(f"figures, CSV, recordings and summary in {out}")
     return 0

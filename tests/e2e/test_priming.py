@@ -62,7 +62,7 @@ def test_inconsistent_the_prime_readies_a_plan_the_finger_goes_the_wrong_way_the
     started = [(tick, e) for tick, e in happened if e["event"] == "started"]
     assert {e["plan"] for _, e in started} == {"point_ur", "point_dl"} and len({t for t, _ in started}) == 1
     start = started[0][0]
-    assert start - trial.mask_onset > 80  # the behavior came the conscious way: late
+    assert start - primed[1][0] > 40  # the behavior came the conscious way: well after the dorsal way's plan
     assert {e["plan"]: e["own"] for _, e in started} == {"point_ur": False, "point_dl": True}
     first = forces_after(trials["inconsistent"], start)[0]
     assert first["force_ur"] > first["force_dl"]  # the prime's plan waited longer: more tension
@@ -70,11 +70,11 @@ def test_inconsistent_the_prime_readies_a_plan_the_finger_goes_the_wrong_way_the
     assert trial.arrived > start  # ... then to the red mask
 
 
-def test_consistent_one_plan_goes_straight_to_the_target(trials):
+def test_consistent_two_plans_go_straight_to_the_target(trials):
     (trial,) = read_run(trials["consistent"]).trials
     assert trial.consistent and trial.target == "dl"
     happened = events(trials["consistent"])
-    assert [e["plan"] for _, e in happened if e["event"] == "primed"] == ["point_dl"]  # the mask re-cues nothing
+    assert [e["plan"] for _, e in happened if e["event"] == "primed"] == ["point_dl", "point_dl#2"]  # prime, mask
     assert trial.amplitude() < 0.001
     assert trial.arrived > trial.mask_onset
     assert trial.running_time < read_run(trials["inconsistent"]).trials[0].running_time  # no detour
@@ -104,13 +104,20 @@ def test_the_priming_experiment_runs_at_a_reduced_size(tmp_path):
     out = tmp_path / "priming"
     summary = lida_experiment("priming", out, ports=12)
     for name in ("fig28_realtime.png", "fig28_lockstep.png", "amplitude_vs_blank.png", "priming_trials.csv",
-                 "fig28.csv", "summary.json", "summary.txt"):
+                 "fig28.csv", "summary.json", "summary.txt", "priming_mechanism.png", "fig28_ablation_no_tension.png"):
         assert (out / name).is_file(), name
+    assert set(summary["ablations"]) == {"no_tension", "slow_conscious"}
+    (vanishes,) = summary["ablations"]["no_tension"]["predictions"]
+    assert vanishes["holds"], vanishes  # no tension growth, no wrong way: the effect is the mechanism's
+    later = summary["ablations"]["slow_conscious"]["predictions"][0]
+    assert later["claim"] == "the onset comes later" and later["holds"], later
+    assert sum(summary["provenance"].values()) > 30 and summary["provenance"]["unsaid"] == 0
     for pacing in ("realtime", "lockstep"):
         result = summary["pacings"][pacing]
         configs = result["configurations"]
         assert set(configs) == {f"{c}_blank{b}" for c in ("consistent", "inconsistent") for b in (0, 50)}
         assert all(c["kept"] >= 1 for c in configs.values())
+        assert all(c["over_lag_bound"] >= 0 and c["rerun"] >= 0 for c in configs.values())
         assert [c["claim"] for c in result["claims"]][0] == "consistent goes straight to the target"
         assert configs["inconsistent_blank50"]["amplitude_mm"] > configs["inconsistent_blank0"]["amplitude_mm"]
     assert lida_experiment("priming", out, "--replot") == summary

@@ -115,7 +115,7 @@ def test_a_websocket_client_receives_the_scene_and_the_cognitive_channels(tmp_pa
     env = mind_env(
         free_port_base(9),
         LIDA_PACING="realtime",
-        LIDA_TICKS="12000",
+        LIDA_TICKS="30000",  # 30 s: raw channels are not kept for a late client, so the mind must outlast a slow start
         LIDA_RECORDING=str(tmp_path / "run.mcap"),
         LIDA_STORE=str(tmp_path / "store"),
     )

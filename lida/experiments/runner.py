@@ -99,6 +99,7 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
         if proc.returncode != 0 or not recording.is_file():
             raise RunFailed(f"condition {condition.name} failed (exit {proc.returncode}); see {log}")
         if finished(recording):
+            _ran_to_the_end(recording).write_text(variant_text(condition))
             return Run(condition, recording, time.monotonic() - start, proc.returncode)
         # honcho kills a process 5 s after SIGTERM: on a loaded machine the recorder may not have written
         # its backlog by then. The run is seeded (and in lockstep deterministic), so it is run again.
@@ -132,16 +133,22 @@ def run_all(
     return [done[c.name] for c in conditions]
 
 
-def _finished_runs(conditions: list[Condition], out: Path) -> list[Run | None]:
-    """For each condition, its run if its recording is there and finished, of the same declaration (else None).
+def _ran_to_the_end(recording: Path) -> Path:
+    """The file that says a run went to its last tick: written only then, with the declaration it ran."""
+    return recording.with_suffix(".done")
 
-    A condition declared differently now (another number of trials, say) is run again.
+
+def _finished_runs(conditions: list[Condition], out: Path) -> list[Run | None]:
+    """For each condition, its run if it went to its last tick, of the same declaration (else None).
+
+    A condition declared differently now (another number of trials, say) is run again; so is one whose
+    run was stopped short, even though its recorder closed the recording cleanly on the way out.
     """
     runs: list[Run | None] = []
     for condition in conditions:
         recording = out / "recordings" / f"{condition.name}.mcap"
-        variant = out / "scenarios" / f"{condition.name}.toml"
-        same = variant.is_file() and variant.read_text() == variant_text(condition)
+        done = _ran_to_the_end(recording)
+        same = done.is_file() and done.read_text() == variant_text(condition)
         runs.append(Run(condition, recording, 0.0, 0) if same and recording.is_file() and finished(recording) else None)
     return runs
 

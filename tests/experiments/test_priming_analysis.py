@@ -86,6 +86,7 @@ def test_a_finished_configuration_is_not_run_again_but_one_declared_differently_
     runner.write_variant(done, tmp_path / "scenarios")
     (tmp_path / "recordings").mkdir()
     (tmp_path / "recordings" / "a.mcap").write_bytes(b"x")
+    (tmp_path / "recordings" / "a.done").write_text(runner.variant_text(done))  # it went to its last tick
     monkeypatch.setattr(runner, "finished", lambda path: True)
     ran: list[str] = []
 
@@ -99,4 +100,17 @@ def test_a_finished_configuration_is_not_run_again_but_one_declared_differently_
     bigger = runner.Condition("a", {"sim": {"priming": {"trials": 30}}}, ticks=1000, base="priming")
     ran.clear()
     runner.run_all([bigger], tmp_path, resume=True)
+    assert ran == ["a"]
+
+
+def test_a_run_stopped_short_is_run_again_though_its_recording_was_closed(tmp_path: Path, monkeypatch):
+    """A killed experiment's recorder closes the recording cleanly: only the run's end marks it done."""
+    cut = runner.Condition("a", {}, ticks=100, base="priming")
+    runner.write_variant(cut, tmp_path / "scenarios")
+    (tmp_path / "recordings").mkdir()
+    (tmp_path / "recordings" / "a.mcap").write_bytes(b"x")
+    monkeypatch.setattr(runner, "finished", lambda path: True)
+    ran: list[str] = []
+    monkeypatch.setattr(runner, "run_condition", lambda c, out, port: ran.append(c.name) or runner.Run(c, out, 1.0, 0))
+    runner.run_all([cut], tmp_path, resume=True)
     assert ran == ["a"]

@@ -106,7 +106,7 @@ def null_main(module: str, recording: str) -> None:
 def _bare_session(port: int, index: int, processes: int) -> Any:
     import zenoh
 
-    from services.runtime.zenoh_session import ONE_RUNTIME
+    from services.runtime.zenoh_session import one_runtime
 
     conf = zenoh.Config()
     conf.insert_json5("mode", '"peer"')
@@ -114,7 +114,7 @@ def _bare_session(port: int, index: int, processes: int) -> Any:
     conf.insert_json5("listen/endpoints", json.dumps([f"tcp/127.0.0.1:{port + index}"]))
     others = [f"tcp/127.0.0.1:{port + i}" for i in range(processes) if i != index]
     conf.insert_json5("connect/endpoints", json.dumps(others))
-    os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME)  # as the mind's processes run Zenoh
+    one_runtime()  # as the mind's processes run Zenoh
     return zenoh.open(conf)
 
 

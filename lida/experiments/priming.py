@@ -154,7 +154,15 @@ class Trial:
     mask_plan: int | None = None  # the tick it made one on the mask (the dorsal path again)
     plans: list[dict[str, Any]] = field(default_factory=list)  # what the behavior started: name, own, tension, power
     lag: int = 0  # the largest tick lag any module's health reported over the trial (realtime; 0 in lockstep)
-    skipped: int = 0  # steps the modules skipped over the trial, by their health
+
+    @property
+    def end(self) -> int:
+        """Its last tick: the arrival, or (none) its last frame."""
+        return self.arrived if self.arrived >= 0 else self.ticks[-1]
+
+    def tension(self, own: bool) -> float | None:
+        """The tension, when the behavior started it, of the behavior's own plan or (not own) of the other."""
+        return next((p["tension"] for p in self.plans if p["own"] == own), None)
 
     @property
     def running_time(self) -> int | None:
@@ -175,8 +183,7 @@ class Trial:
 
     def amplitude(self) -> float:
         """The wrong-way amplitude (m): how much further from the target the finger got after mask onset."""
-        until = self.arrived if self.arrived >= 0 else self.ticks[-1]
-        moving = [d for t, d in zip(self.ticks, self.distance, strict=True) if self.mask_onset <= t <= until]
+        moving = [d for t, d in zip(self.ticks, self.distance, strict=True) if self.mask_onset <= t <= self.end]
         return max(moving) - moving[0] if moving else 0.0
 
 
@@ -204,13 +211,13 @@ def trials_of(messages: Iterable[Any]) -> PrimingRun:
     trials: dict[int, Trial] = {}
     events: list[dict[str, Any]] = []
     lags: dict[str, int] = {}
-    healths: dict[str, list[tuple[int, int, int]]] = {}  # module -> (tick, tick_lag, skipped so far)
+    healths: dict[str, list[tuple[int, int]]] = {}  # module -> (tick, tick_lag) of each health
     for m in messages:
         module, channel = m.key.split("/")[2:4]
         if channel == "health":
-            lag, skipped = int(m.body.get("tick_lag", 0)), int(m.body.get("skipped", 0))
+            lag = int(m.body.get("tick_lag", 0))
             lags[module] = max(lags.get(module, 0), lag)
-            healths.setdefault(module, []).append((m.tick, lag, skipped))
+            healths.setdefault(module, []).append((m.tick, lag))
         elif channel == "priming":
             events += m.body["events"]
         elif channel == "truth" and module == "sim" and int(m.body.get("trial", -1)) >= 0:
@@ -222,26 +229,22 @@ def trials_of(messages: Iterable[Any]) -> PrimingRun:
     return PrimingRun(sorted(done, key=lambda t: t.index), lags)
 
 
-def _lag(t: Trial, healths: dict[str, list[tuple[int, int, int]]]) -> None:
-    """The largest tick lag and the steps skipped over the trial, from every module's health.
+def _lag(t: Trial, healths: dict[str, list[tuple[int, int]]]) -> None:
+    """The largest tick lag over the trial, from every module's health.
 
     Health comes once a second of wall time, so a trial is judged by the reports stamped within it and
-    the first one after it (which covers its end): a lag between reports that has gone by the next is
-    seen in its skipped steps, if the module fell a period or more behind.
+    the first one after it (which covers its end).
     """
-    begin, end = t.prime_onset - FIXATION, t.arrived if t.arrived >= 0 else t.ticks[-1]
+    begin = t.prime_onset - FIXATION
     for reports in healths.values():
-        before = [r for r in reports if r[0] < begin]
-        covering = [r for r in reports if begin <= r[0] <= end] + [r for r in reports if r[0] > end][:1]
-        if covering:
-            t.lag = max(t.lag, max(r[1] for r in covering))
-            t.skipped += covering[-1][2] - (before[-1][2] if before else 0)
+        covering = [lag for tick, lag in reports if begin <= tick <= t.end]
+        covering += [lag for tick, lag in reports if tick > t.end][:1]
+        t.lag = max([t.lag, *covering])
 
 
 def _attach(t: Trial, events: list[dict[str, Any]]) -> None:
     """What the SMS did between this trial's fixation and its end."""
-    end = t.arrived if t.arrived >= 0 else t.ticks[-1]
-    mine = [e for e in events if t.prime_onset - FIXATION <= int(e["tick"]) <= end]
+    mine = [e for e in events if t.prime_onset - FIXATION <= int(e["tick"]) <= t.end]
     starts = [e for e in mine if e["event"] == "started"]
     own = [int(e["tick"]) for e in starts if e.get("own")]
     t.start = own[0] if own else None
@@ -264,7 +267,6 @@ def _add_frame(trials: dict[int, Trial], tick: int, body: dict[str, Any]) -> Non
     if tick >= trial.prime_onset >= 0 and body.get("phase") != "done":
         trial.ticks.append(tick)
         trial.distance.append(float(body["distance"]))
-
 
 
 # ----------------------------------------------------------------------------- the analysis
@@ -312,8 +314,8 @@ def configuration(trials: list[Trial]) -> dict[str, Any]:
         # where the amplitude comes from: when each plan was made and what tension each had when the behavior came
         "prime_plan_after_prime": _mean([t.prime_plan - t.prime_onset for t in clean if t.prime_plan is not None]),
         "mask_plan_after_mask": _mean([t.mask_plan - t.mask_onset for t in clean if t.mask_plan is not None]),
-        "tension_own_at_start": _mean([p["tension"] for t in clean for p in t.plans if p["own"]]),
-        "tension_other_at_start": _mean([p["tension"] for t in clean for p in t.plans if not p["own"]]),
+        "tension_own_at_start": _mean([v for t in clean if (v := t.tension(own=True)) is not None]),
+        "tension_other_at_start": _mean([v for t in clean if (v := t.tension(own=False)) is not None]),
     }
     if curve["t"]:
         mean = np.array(curve["mean"])
@@ -411,7 +413,7 @@ def analyse_pacing(runs: list[Run]) -> tuple[dict[str, Any], dict[tuple[bool, in
     for key, pairs in grouped.items():
         every = [t for _, data in pairs for t in data.trials]
         within = [t for t in every if t.lag <= LAG_BOUND]
-        rerun = sum(len(data.trials) for run, data in pairs if "_rerun" in run.condition.name)
+        rerun = sum(len(data.trials) for _, data in pairs[1:])  # the first run is the configuration's own
         configs[key] = {**configuration(within),
                         "largest_tick_lag": max((lag for _, d in pairs for lag in d.lags.values()), default=0),
                         "over_lag_bound": len(every) - len(within), "rerun": rerun,
@@ -575,16 +577,14 @@ def _fmt(value: Any) -> str:
     return "-" if value is None else f"{value:.2f}"
 
 
-def _past_the_bound(runs: list[Run], round_: int, seed: int, rate: float) -> list[Condition]:
-    """A condition for each configuration with trials past the lag bound: as many trials, run again."""
+def _past_the_bound(latest: list[Run], round_: int, seed: int, rate: float) -> list[Condition]:
+    """For each configuration with trials past the lag bound in the latest round's runs, as many run again."""
     missing: dict[tuple[bool, int], int] = {}
-    for run in runs:
+    for run in latest:
         schedule = run.condition.overlay["sim"]["priming"]
-        key = (schedule["consistent"], schedule["blank"])
         past = sum(1 for t in read_run(run.recording).trials if t.lag > LAG_BOUND)
-        made = f"_rerun{round_ - 1}" in run.condition.name if round_ > 1 else "_rerun" not in run.condition.name
-        if made and past:
-            missing[key] = missing.get(key, 0) + past
+        if past:
+            missing[(schedule["consistent"], schedule["blank"])] = past
     return [condition(c, b, n, "realtime", seed, rate, rerun=round_) for (c, b), n in sorted(missing.items())]
 
 
@@ -659,8 +659,8 @@ def _plot_mechanism(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: 
             if points:
                 when.scatter(*zip(*points, strict=True), s=9, marker=marker, color=colour, alpha=0.6,
                              label=f"{name}: {label}")
-        pairs = [(other["tension"] - own["tension"], t.amplitude() * 1000) for t in trials
-                 for own in [p for p in t.plans if p["own"]][:1] for other in [p for p in t.plans if not p["own"]][:1]]
+        started = [(t.tension(own=False), t.tension(own=True), t.amplitude() * 1000) for t in trials]
+        pairs = [(other - own, amp) for other, own, amp in started if other is not None and own is not None]
         if pairs:
             why.scatter(*zip(*pairs, strict=True), s=9, color=colour, alpha=0.6, label=name)
         blanks = sorted({b for (c, b) in by_config if not c})
@@ -693,10 +693,8 @@ def _write_csv(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: Path)
         for pacing, by_config in clean.items():
             for (consistent, blank), trials in sorted(by_config.items()):
                 for t in trials:
-                    own = next((p["tension"] for p in t.plans if p["own"]), None)
-                    other = next((p["tension"] for p in t.plans if not p["own"]), None)
                     w.writerow([pacing, consistent, blank, t.index, t.target, t.prime_onset, t.mask_onset, t.prime_plan,
-                                t.mask_plan, t.start, own, other, t.arrived, t.running_time,
+                                t.mask_plan, t.start, t.tension(True), t.tension(False), t.arrived, t.running_time,
                                 round(t.amplitude() * 1000, 4)])
     with open(out / "fig28.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -727,16 +725,18 @@ def main(
     runs = {}
     for pacing in size.pacings:
         print(f"-- {pacing} pacing: {len(size.blanks) * 2} configurations", flush=True)
-        runs[pacing] = runs_for(conditions(size, pacing, seed), out / pacing, port, replot, resume=True)
+        latest = runs_for(conditions(size, pacing, seed), out / pacing, port, replot, resume=True)
+        runs[pacing] = list(latest)
         for k in range(1, RERUNS + 1) if pacing == "realtime" else ():
-            again = _past_the_bound(runs[pacing], k, seed, size.rate)
+            again = _past_the_bound(latest, k, seed, size.rate)
             if replot:  # the runs again that were made (a run stopped short may not have made them all)
                 again = [c for c in again if (out / pacing / "recordings" / f"{c.name}.mcap").is_file()]
             if not again:
                 break
             print(f"-- realtime: {sum(c.ticks for c in again) // 1000} s of trials past the lag bound "
                   f"({LAG_BOUND} ticks), run again (round {k})", flush=True)
-            runs[pacing] += runs_for(again, out / pacing, port, replot, resume=True)
+            latest = runs_for(again, out / pacing, port, replot, resume=True)
+            runs[pacing] += latest
     ablated = {}
     for name in ABLATIONS if ablations else ():
         print(f"-- ablation {name} (lockstep): {len(size.blanks) * 2} configurations", flush=True)

@@ -75,9 +75,14 @@ class SessionError(RuntimeError):
     """The session could not be opened; the message says why and what to set."""
 
 
+def one_runtime() -> None:
+    """Zenoh's tasks on one runtime in this process, unless ZENOH_RUNTIME says otherwise (before its first session)."""
+    os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME)
+
+
 def open_session(settings: Settings, process: str, names: list[str]) -> zenoh.Session:
     """Open this process's session; a taken port is a SessionError that says what to do."""
-    os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME)
+    one_runtime()
     try:
         return zenoh.open(config(settings, process, names))
     except zenoh.ZError as exc:
@@ -97,5 +102,5 @@ def open_watcher(settings: Settings, name: str, names: list[str]) -> zenoh.Sessi
     one of `names`. It declares nothing: the mind neither waits for it nor notices it."""
     conf = config(settings, name, names)
     conf.insert_json5("listen/endpoints", "[]")
-    os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME)
+    one_runtime()
     return zenoh.open(conf)

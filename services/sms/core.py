@@ -144,7 +144,10 @@ class RunningPlan:
     force: float = 0.0  # ch. 7: the force the behavior specified for its own plan (N), for the whole movement
     own: bool = False  # ch. 7: the selected behavior's own plan (its final check point ends the movement)
 
-    name: str = ""  # ch. 7: its name among the plans (its template's, or with "#2" for a template's second plan)
+    name: str = ""  # its name among the plans: its template's, or (ch. 7) "<template>#k" for a template's k-th
+
+    def __post_init__(self) -> None:
+        self.name = self.name or self.template
 
     def power(self, tick: int) -> float:
         """What scales its commands on declared lines: 1, or (ch. 7) its tension's force, and for the
@@ -287,7 +290,7 @@ class SmsCore(Core):
             onsets = sum(now and not was for now, was in zip(holding, before, strict=True))
             for _ in range(onsets if not moving else 0):
                 name = self._free_name(template)
-                self.plans[name] = self._primed_plan(template, dict(inputs), ready=True, name=name)
+                self.plans[name] = self._primed_plan(template, dict(inputs), True, name)
                 event = {"event": "primed", "plan": name, "tick": self.tick, "frame_tick": self.frame_tick}
                 self.events.append(event)
 
@@ -302,7 +305,7 @@ class SmsCore(Core):
             k += 1
 
     def _primed_plan(
-        self, template: str, inputs: dict[str, float], ready: bool, behavior: dict | None = None, name: str = ""
+        self, template: str, inputs: dict[str, float], ready: bool, name: str, behavior: dict | None = None
     ) -> RunningPlan:
         """A plan of a pre-selected template, its values specified from `inputs`; tension 0 from now."""
         network = self.networks[template]
@@ -314,7 +317,7 @@ class SmsCore(Core):
         running = RunningPlan(template, dict(behavior or {}), plan, specified, self.tick)
         running.tension = Tension(self.params.priming.tension, self.tick)
         running.ready = ready
-        running.name = name or template
+        running.name = name
         return running
 
     def _start_movement(self, template: str, behavior: dict[str, Any]) -> None:
@@ -339,7 +342,7 @@ class SmsCore(Core):
                 self.events.append({"event": "unspecified", "plan": template, "tick": self.tick})
                 return
             name = self._free_name(template)
-            own = self._primed_plan(template, inputs, False, behavior, name=name)
+            own = self._primed_plan(template, inputs, False, name, behavior)
             self.plans[name] = own
         own.behavior = dict(behavior)
         own.own = True
@@ -541,7 +544,7 @@ class SmsCore(Core):
         """
         for r in running:
             r.stopped = True
-            self.events.append({"event": event, "plan": r.name or r.template, "tick": self.tick, "own": r.own})
+            self.events.append({"event": event, "plan": r.name, "tick": self.tick, "own": r.own})
         outputs.update(self._halt())
         return outputs
 

@@ -357,15 +357,20 @@ class SimCore(Core):
         self.world.show(protocol.shown(tick))
 
     def _end_on_arrival(self, tick: int) -> None:
-        """After ``tick``'s physics step: a finger within the arrival radius of the target ends the masks' trial.
+        """After ``tick``'s physics step: a finger within the arrival radius of the target has arrived.
 
-        Checked after every physics step, sensing tick or not; the screen then shows only the fixation.
+        Checked after every physics step, sensing tick or not. The arrival begins the world's
+        arrival period (line 1611), in which the finger slows to rest on the target; the trial ends
+        when it rests, and the screen then shows only the fixation.
         """
         protocol = self._priming
         if protocol is None or not protocol.awaits_arrival(tick) or protocol.target is None:
             return
-        if self.world.distance(protocol.target) <= protocol.priming.arrival:
+        if protocol.arrived < 0 and self.world.distance(protocol.target) <= protocol.priming.arrival:
             protocol.arrive(tick)
+            self.world.arrive_at(protocol.target)
+        if protocol.arrived >= 0 and self.world.arrived():
+            protocol.rest(tick)
             self.world.show(protocol.shown(tick))
 
     def _truth(self) -> dict[str, Any]:

@@ -244,9 +244,10 @@ class PrimingTrials:
     throughout; the primes (a red and a green disk, the red at the prime's place) from
     T_k + ``fixation`` for ``prime`` ticks; then ``blank`` ticks of nothing else; the masks (a
     red and a green ring, the red at the target) from M = T_k + fixation + prime + blank until
-    the finger is within ``arrival`` of the target (checked after every physics step) or
-    M + ``timeout``. Consistent: the red prime is at the target; inconsistent: at the other
-    place. The trial ends there; ``tail`` ticks later (T_{k+1}) the next one starts. After the
+    the finger, having come within ``arrival`` of the target (its arrival, checked after every
+    physics step), rests on it at the end of its arrival period, or until M + ``timeout``.
+    Consistent: the red prime is at the target; inconsistent: at the other place. The trial
+    ends there; ``tail`` ticks later (T_{k+1}) the next one starts. After the
     last trial's tail the screen shows only the fixation, and nothing more happens.
     """
 
@@ -295,8 +296,9 @@ class PrimingProtocol:
     """Where the priming trials stand: told every simulated tick, in order, by ``begin``, and ``arrive``.
 
     ``begin(tick)`` before the tick's commands (a trial may start, a mask time out);
-    ``awaits_arrival(tick)`` / ``arrive(tick)`` after its physics step (the masks are shown and
-    the finger reached the target: the trial ends at that tick). Before ``first`` no trial
+    ``awaits_arrival(tick)``, ``arrive(tick)`` and ``rest(tick)`` after its physics step (the masks
+    are shown and the finger came within the arrival radius; then it rests on the target, and the
+    trial ends at that tick). Before ``first`` no trial
     has started (``index`` -1, phase "tail", no target).
     """
 
@@ -335,12 +337,15 @@ class PrimingProtocol:
         return True
 
     def awaits_arrival(self, tick: int) -> bool:
-        """True while the masks are shown at ``tick``: an arrival of the finger would end the trial."""
+        """True while the masks are shown at ``tick``: the finger's arrival, then its rest, is awaited."""
         return self.index >= 0 and self.ended < 0 and tick >= self.mask_onset
 
     def arrive(self, tick: int) -> None:
-        """The finger is within ``arrival`` of the target after ``tick``'s physics step: the trial ends at ``tick``."""
+        """The finger is within ``arrival`` of the target after ``tick``'s physics step (the running time's end)."""
         self.arrived = tick
+
+    def rest(self, tick: int) -> None:
+        """After its arrival period the finger rests on the target after ``tick``'s physics step: the trial ends."""
         self._end(tick)
 
     def _end(self, tick: int) -> None:

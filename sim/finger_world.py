@@ -4,11 +4,22 @@ The same interface ``SimCore`` uses of ``PushWorld`` (``reset``/``restart``, ``a
 ``step``, ``sensors``, ``truth``, ``time``, ``motors``, ``geometry``), for a third robot:
 every physical constant lives in ``sim/worlds/point.xml``. What this module adds is the
 agent's two motors, ``force_ur`` and ``force_dl``: each pulls the finger toward its place,
-so their difference is the net force along the diagonal, clipped to the model's maximal
-force (the chapter's "maximal total force", which sets a maximal speed) and sent through
-the model's one actuator; and the screen, which shows what the experimenter
+so their difference is the net force along the diagonal, clipped to the movement's maximal
+total force and sent through the model's one actuator; the maximal total force itself, a
+third motor ``force_limit`` the agent sets for its movement (the chapter's "maximal total
+force", which sets a maximal speed, line 1605, and is tuned "dynamically" per movement,
+line 1609), never above the model's ctrlrange, the finger's strongest; the *arrival period*
+(line 1611); and the screen, which shows what the experimenter
 (``sim.experimenter.PrimingProtocol``) puts on it: the fixation point, the red and green
 disks (primes) and rings (masks) at the two places.
+
+The arrival period is an engineering simulation, as the chapter says of its own ("not
+biologically inspired"), and it lives in the world as it does in Dong's priming agent
+(``PrimingEnvironment.processAction``: within ``ARRIVAL_BOUNDARY`` of the target the motors'
+commands are ignored and the speed falls linearly in time, at the rate that brings it to
+rest on the target). Once told to arrive at a place, the world does the same: from the
+speed v0 and distance d0 the finger has then, its speed falls by v0^2 / (2 d0) a second
+until it is at rest, on the place.
 """
 
 from __future__ import annotations
@@ -27,6 +38,8 @@ from sim.world import MjWorld
 PLACES: tuple[str, str] = ("ur", "dl")
 #: The agent's motors: a force (N, >= 0) toward each place, in the order of ``PLACES``.
 MOTORS: tuple[str, str] = ("force_ur", "force_dl")
+#: The motor that sets the movement's maximal total force (N, >= 0; above the ctrlrange it is the ctrlrange).
+LIMIT = "force_limit"
 #: The finger's body and slide joints, and the one actuator along the diagonal.
 FINGER_BODY = "finger"
 FINGER_JOINTS: tuple[str, str] = ("finger_x", "finger_y")
@@ -57,7 +70,7 @@ class FingerGeometry:
     fixation: tuple[float, float]  # m, screen frame
     places: dict[str, tuple[float, float]]  # m, each place's centre ("ur", "dl")
     arrival: float  # m, the arrival radius around a place
-    max_force: float  # N, the largest net force along the diagonal (the actuator's ctrlrange)
+    max_force: float  # N, the largest net force along the diagonal (the ctrlrange), whatever force_limit says
     finger_mass: float  # kg
     damping: float  # N s/m, on each slide joint: the top speed is max_force / damping
 
@@ -86,9 +99,9 @@ class FingerWorld(MjWorld):
         self.path = Path(mjcf_path)
         m = self.model = mujoco.MjModel.from_xml_path(str(self.path))
         self.data = mujoco.MjData(m)
-        self.motors: tuple[str, ...] = MOTORS
-        # The motors index the commanded pair, not actuators: one actuator carries their net.
-        self._motor_ids = {name: i for i, name in enumerate(MOTORS)}
+        self.motors: tuple[str, ...] = (*MOTORS, LIMIT)
+        # The motors index the commanded pair and the limit, not actuators: one actuator carries the pair's net.
+        self._motor_ids = {name: i for i, name in enumerate(self.motors)}
         self._actuator = m.actuator(ACTUATOR).id
         joints = [m.joint(j).id for j in FINGER_JOINTS]
         self._qadr = [int(m.jnt_qposadr[j]) for j in joints]
@@ -99,6 +112,10 @@ class FingerWorld(MjWorld):
         self._check_diagonal()
         self._places = {name: self.geometry.places[name] for name in PLACES}
         self._commanded = [0.0, 0.0]
+        self._limit = self.geometry.max_force
+        self._arriving: _Arrival | None = None
+        self._mass = self.geometry.finger_mass
+        self._dt = float(m.opt.timestep)
         self._shown: frozenset[str] = frozenset({FIXATION})
         self.reset()
 
@@ -139,7 +156,7 @@ class FingerWorld(MjWorld):
         mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
         self._stale = False
-        self._commanded = [0.0, 0.0]
+        self._free()
         self._shown = frozenset({FIXATION})
 
     def restart(self) -> None:
@@ -152,9 +169,16 @@ class FingerWorld(MjWorld):
         d.qvel[:] = 0.0
         d.qacc_warmstart[:] = 0.0
         d.ctrl[:] = 0.0
-        self._commanded = [0.0, 0.0]
+        self._free()
         mujoco.mj_forward(m, d)
         self._stale = False
+
+    def _free(self) -> None:
+        """No command, the ctrlrange as the limit, no arrival period (a new trial, or a reset)."""
+        self._commanded = [0.0, 0.0]
+        self._limit = self.geometry.max_force
+        self._arriving = None
+        self.data.qfrc_applied[:] = 0.0
 
     def place_finger(self, x: float, y: float) -> None:
         """Put the finger at (x, y) on the screen (m, from the fixation), at rest (tests, experimenters)."""
@@ -166,6 +190,32 @@ class FingerWorld(MjWorld):
         d.qvel[self._vadr] = 0.0
         mujoco.mj_forward(self.model, d)
         self._stale = False
+
+    def arrive_at(self, place: str) -> None:
+        """The arrival period begins: from now the speed falls linearly in time to rest on ``place``.
+
+        The rate is v0^2 / (2 d0), from the speed and the distance now, so that the distance the
+        finger still covers is d0 (``PrimingEnvironment``'s theta_K = -S0^2 / (2 d)). A second call
+        changes nothing: the period runs until the finger rests, or until ``restart``.
+        """
+        if self._arriving is not None:
+            return
+        vx, vy = self.velocity()
+        speed = math.hypot(vx, vy)
+        distance = self.distance(place)
+        if speed == 0.0 or distance == 0.0:
+            self._arriving = _Arrival(place, (0.0, 0.0), 0.0, 0.0, speed, distance)
+            return
+        self._arriving = _Arrival(place, (vx / speed, vy / speed), speed, speed * speed / (2.0 * distance),
+                                  speed, distance)
+
+    def arriving(self) -> bool:
+        """Whether the arrival period has begun (and the finger is not yet at rest)."""
+        return self._arriving is not None and self._arriving.speed > 0.0
+
+    def arrived(self) -> bool:
+        """Whether an arrival period has brought the finger to rest."""
+        return self._arriving is not None and self._arriving.speed == 0.0
 
     def show(self, shown: Iterable[str]) -> None:
         """The experimenter puts ``shown`` on the screen (names of ``DISPLAY``; everything else is off)."""
@@ -179,21 +229,43 @@ class FingerWorld(MjWorld):
     def apply(self, commands: Iterable[Mapping[str, Any]]) -> None:
         """Set the forces (N, >= 0) toward the places from ``[{"motor": name, "value": v}, ...]`` in order.
 
-        Unknown motors raise KeyError naming the known ones; a negative or non-finite value
-        ValueError naming the motor (a force toward a place only pulls: pushing away is the
-        other motor's). The actuator then carries their net, clipped to the maximal force.
+        ``force_limit`` sets the movement's maximal total force (N), up to the ctrlrange. Unknown
+        motors raise KeyError naming the known ones; a negative or non-finite value ValueError
+        naming the motor (a force toward a place only pulls: pushing away is the other motor's).
+        The actuator then carries their net, clipped to the limit; in the arrival period it
+        carries nothing, whatever is commanded (the commands are kept).
         """
         for cmd in commands:
             name, value = self._command(cmd)
             if value < 0.0:
                 raise ValueError(f"motor {name!r}: expected a force >= 0 (N), got {value!r}")
-            self._commanded[self._motor_ids[name]] = value
-        limit = self.geometry.max_force
+            if name == LIMIT:
+                self._limit = min(value, self.geometry.max_force)
+            else:
+                self._commanded[self._motor_ids[name]] = value
+        self._drive()
+
+    def _drive(self) -> None:
+        limit = self._limit
         ur, dl = self._commanded
-        self.data.ctrl[self._actuator] = min(max(ur - dl, -limit), limit)
+        self.data.ctrl[self._actuator] = 0.0 if self._arriving is not None else min(max(ur - dl, -limit), limit)
 
     def step(self) -> None:
-        """Advance one physics step (one tick), sensors off (``MjWorld._physics_step``)."""
+        """Advance one physics step (one tick), sensors off (``MjWorld._physics_step``).
+
+        In the arrival period the force that makes this step's speed fall by the period's rate
+        is applied to the joints; with the implicit integrator's damping b it is
+        m (v' - v) / dt + b v' per joint, v' the speed wanted after the step.
+        """
+        arrival = self._arriving
+        if arrival is not None:
+            self._drive()
+            arrival.speed = max(0.0, arrival.speed - arrival.rate * self._dt)
+            b, m, dt = self.geometry.damping, self._mass, self._dt
+            velocity = self.velocity()
+            for k, v_adr in enumerate(self._vadr):
+                wanted = arrival.direction[k] * arrival.speed
+                self.data.qfrc_applied[v_adr] = m * (wanted - velocity[k]) / dt + b * wanted
         self._physics_step()
 
     # ---------------------------------------------------------------- reading
@@ -241,11 +313,26 @@ class FingerWorld(MjWorld):
         """Ground truth for experiments (never seen by the agent): finger, velocity, commanded, force.
 
         ``commanded`` [force_ur, force_dl] as last applied (N); ``force`` the net along the
-        diagonal toward ur after clipping (N), what the actuator applies.
+        diagonal toward ur after clipping (N), what the actuator applies; ``limit`` the
+        movement's maximal total force (N); ``arriving`` whether the arrival period has begun.
         """
         return {
             "finger": list(self.position()),
             "velocity": list(self.velocity()),
             "commanded": list(self._commanded),
             "force": float(self.data.ctrl[self._actuator]),
+            "limit": self._limit,
+            "arriving": self._arriving is not None,
         }
+
+
+@dataclass
+class _Arrival:
+    """An arrival period: the place, the direction of travel, and the speed, falling by ``rate`` (m/s^2)."""
+
+    place: str
+    direction: tuple[float, float]
+    speed: float  # m/s, the speed the finger is given now
+    rate: float  # m/s^2
+    entry_speed: float  # m/s, when it began
+    entry_distance: float  # m, from the place when it began

@@ -51,7 +51,7 @@ SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "priming.toml"
 PACINGS = ("realtime", "lockstep")
 #: The scenario's schedule (scenarios/priming.toml and sim.experimenter.PrimingTrials' defaults).
 FIXATION, PRIME, TAIL = 200, 10, 200
-MOVEMENT = 520  # ticks from mask onset a trial is given in a run's length (arrivals come at 340-500, a few later)
+MOVEMENT = 560  # ticks from mask onset a trial is given in a run's length (arrivals at 340-500, then ~35 to rest)
 STRAIGHT = 1.0  # mm: a consistent trial "goes straight" if it never gets further from the target than this
 #: Table 4 and Table 5 of the dissertation (1,000 trials a configuration).
 TABLE4 = {
@@ -91,11 +91,14 @@ QUICK = Size(trials=4, control_trials=2, blanks=(0, 50))
 ABLATIONS: dict[str, dict[str, Any]] = {
     "no_tension": {"sms": {"priming": {"tension": {"growth": 0.0}}}},
     "slow_conscious": {"procedural": {"period": 20}},
+    "fixed_limit": {"sms": {"priming": {"speedup": 0.0}}},
 }
 ABLATION_TEXT = {
     "no_tension": "a waiting plan gains no tension; predicted: no wrong way",
     "slow_conscious": "action selection every 20 ticks, not 10; predicted: a later onset, about the same wrong way "
     "at blank 0 and less at long blanks",
+    "fixed_limit": "the movement's maximal total force does not rise as it strays; predicted: the same peak speed at "
+    "every blank, and about the same wrong way",
 }
 
 
@@ -148,6 +151,7 @@ class Trial:
     ended: int = -1  # -1: the run ended before the trial did
     ticks: list[int] = field(default_factory=list)  # frame ticks from prime onset on
     distance: list[float] = field(default_factory=list)
+    speed: list[float] = field(default_factory=list)  # m/s, the finger's speed at each frame
     start: int | None = None  # the tick the behavior started the movement (SMS)
     early: bool = False  # a movement started before this trial's mask onset
     prime_plan: int | None = None  # the tick the SMS made a plan on the prime (the dorsal path)
@@ -157,8 +161,18 @@ class Trial:
 
     @property
     def end(self) -> int:
-        """Its last tick: the arrival, or (none) its last frame."""
+        """The movement's end: the arrival (within 10 mm), or (none) its last frame."""
         return self.arrived if self.arrived >= 0 else self.ticks[-1]
+
+    @property
+    def rest(self) -> int:
+        """Its last tick: at rest on the target after the arrival period, or (no arrival) its last frame."""
+        return self.ended if self.arrived >= 0 and self.ended >= 0 else self.end
+
+    def peak_speed(self) -> float:
+        """The largest speed (m/s) the finger had between mask onset and its arrival."""
+        moving = [v for t, v in zip(self.ticks, self.speed, strict=True) if self.mask_onset <= t <= self.end]
+        return max(moving, default=0.0)
 
     def tension(self, own: bool) -> float | None:
         """The tension, when the behavior started it, of the behavior's own plan or (not own) of the other."""
@@ -170,14 +184,12 @@ class Trial:
         return None if self.arrived < 0 else self.arrived - self.mask_onset
 
     def at(self, since_prime: int) -> float:
-        """The distance (m) `since_prime` ticks after prime onset; after its arrival, the distance at arrival.
+        """The distance (m) `since_prime` ticks after prime onset; after its rest, the distance at rest.
 
-        The trial ends at arrival (the masks go); what the finger does after it (it coasts on past the
-        target) is not part of the movement the figure draws.
+        After its arrival (within 10 mm) the finger slows to rest on the target (the arrival period, line
+        1611) and the trial ends; that is the last of the movement the figure draws.
         """
-        tick = self.prime_onset + since_prime
-        if self.arrived >= 0:
-            tick = min(tick, self.arrived)
+        tick = min(self.prime_onset + since_prime, self.rest)
         k = int(np.searchsorted(self.ticks, tick, side="right")) - 1
         return self.distance[max(0, min(k, len(self.distance) - 1))]
 
@@ -267,6 +279,7 @@ def _add_frame(trials: dict[int, Trial], tick: int, body: dict[str, Any]) -> Non
     if tick >= trial.prime_onset >= 0 and body.get("phase") != "done":
         trial.ticks.append(tick)
         trial.distance.append(float(body["distance"]))
+        trial.speed.append(math.hypot(*body["velocity"]))
 
 
 # ----------------------------------------------------------------------------- the analysis
@@ -285,7 +298,7 @@ def trajectory(trials: list[Trial], step: int = 5) -> dict[str, Any]:
     if not trials:
         return {"t": [], "mean": [], "std": []}
     first = min(t.mask_onset - t.prime_onset for t in trials)
-    last = max(t.arrived - t.prime_onset for t in trials)
+    last = max(t.rest - t.prime_onset for t in trials)
     times = list(range(first - first % step, last + 1, step))
     data = np.array([[t.at(s) * 1000 for s in times] for t in trials])
     return {"t": times, "mean": data.mean(axis=0).tolist(), "std": data.std(axis=0).tolist()}
@@ -297,6 +310,7 @@ def configuration(trials: list[Trial]) -> dict[str, Any]:
     amplitudes = [t.amplitude() * 1000 for t in clean]
     onsets = [t.start - t.mask_onset for t in clean if t.start is not None]
     arrivals = [t.running_time for t in clean]
+    peaks = [t.peak_speed() for t in clean]
     curve = trajectory(clean)
     row: dict[str, Any] = {
         "trials": len(trials),
@@ -310,6 +324,9 @@ def configuration(trials: list[Trial]) -> dict[str, Any]:
         "onset_after_mask_std": _std(onsets),
         "arrival_after_mask": _mean(arrivals),
         "arrival_after_mask_std": _std(arrivals),
+        "peak_speed": _mean(peaks),  # m/s, between mask onset and arrival
+        "peak_speed_std": _std(peaks),
+        "arrival_period": _mean([t.rest - t.arrived for t in clean]),  # ticks from 10 mm to rest on the target
         "straight": sum(1 for a in amplitudes if a <= STRAIGHT),
         # where the amplitude comes from: when each plan was made and what tension each had when the behavior came
         "prime_plan_after_prime": _mean([t.prime_plan - t.prime_onset for t in clean if t.prime_plan is not None]),
@@ -385,6 +402,21 @@ def claims(configs: dict[tuple[bool, int], dict[str, Any]], amplitudes: dict[tup
     ]
 
 
+def speed_claim(speeds: dict[bool, dict[str, Any]]) -> dict[str, Any]:
+    """Line 1609: in the inconsistent case a longer blank gives a slightly higher maximal speed.
+
+    The peak speeds' trends with the blank (``trend`` on mm/s, so its slope is mm/s per 10 ticks), each
+    pacing's; it holds if the inconsistent trend rises (one-sided p < 0.05). The consistent one is
+    printed beside it: there the finger never strays, so nothing should raise its limit.
+    """
+    wrong, right = speeds[False], speeds[True]
+    holds = wrong["p"] is not None and wrong["p"] < 0.05 and wrong["slope_mm_per_10_ticks"] > 0
+    return {"claim": "inconsistent: a longer blank gives a slightly higher maximal speed", "holds": holds,
+            "evidence": f"peak speed against the blank, inconsistent {wrong['slope_mm_per_10_ticks']} mm/s per 10 "
+                        f"ticks (one-sided p {wrong['p']}); consistent {right['slope_mm_per_10_ticks']} "
+                        f"(p {right['p']})"}
+
+
 def _welch(a: list[float], b: list[float]) -> float | None:
     """One-sided p of "a is greater than b"; None with fewer than two each."""
     if len(a) < 2 or len(b) < 2:
@@ -421,10 +453,13 @@ def analyse_pacing(runs: list[Run]) -> tuple[dict[str, Any], dict[tuple[bool, in
         clean[key] = kept(within)
     amplitudes = {key: [t.amplitude() * 1000 for t in ts] for key, ts in clean.items()}
     slope = trend({b: amplitudes[(False, b)] for (c, b) in sorted(clean) if not c})
+    speeds = {c: trend({b: [t.peak_speed() * 1000 for t in clean[(c, b)]] for (cc, b) in sorted(clean) if cc == c})
+              for c in (True, False)}
     result = {
         "configurations": {config_name(c, b): configs[(c, b)] for (c, b) in sorted(configs)},
         "trend": slope,
-        "claims": claims(configs, amplitudes, slope),
+        "speed_trend": {"consistent": speeds[True], "inconsistent": speeds[False]},
+        "claims": [*claims(configs, amplitudes, slope), speed_claim(speeds)],
         "largest_tick_lag": lags,
     }
     return result, clean
@@ -443,6 +478,19 @@ def predictions(name: str, ablated: dict[str, Any], control: dict[str, Any]) -> 
         amps = [value(mine, b, "amplitude_mm") for b in blanks]
         return [{"claim": "the wrong way vanishes", "holds": all(a < STRAIGHT for a in amps),
                  "evidence": f"inconsistent wrong-way mm by blank: {[round(a, 3) for a in amps]} (under {STRAIGHT})"}]
+    if name == "fixed_limit":
+        peaks = [value(mine, b, "peak_speed") for b in blanks]
+        theirs_ = [value(theirs, b, "peak_speed") for b in blanks]
+        amps = [(value(mine, b, "amplitude_mm"), value(theirs, b, "amplitude_mm")) for b in blanks]
+        return [
+            {"claim": "the same peak speed at every blank (within 1 %)",
+             "holds": max(peaks) - min(peaks) <= 0.01 * max(max(peaks), 1e-9),
+             "evidence": f"inconsistent peak m/s by blank {[round(v, 4) for v in peaks]}; the control's "
+                         f"{[round(v, 4) for v in theirs_]}"},
+            {"claim": "about the same wrong way (within 15 %)",
+             "holds": all(abs(a - c) <= 0.15 * max(c, 1e-9) for a, c in amps),
+             "evidence": "wrong-way mm against the control's: " + ", ".join(f"{a:.2f}/{c:.2f}" for a, c in amps)},
+        ]
     later = [value(mine, b, "onset_after_mask") - value(theirs, b, "onset_after_mask") for b in blanks]
     short, long_ = blanks[0], blanks[-1]
     amp = {b: (value(mine, b, "amplitude_mm"), value(theirs, b, "amplitude_mm")) for b in (short, long_)}
@@ -517,7 +565,8 @@ def text(summary: dict[str, Any]) -> str:
         lines += [f"== ablation {name} (lockstep): {ABLATION_TEXT[name]}", f"{'':14s}" + "".join(
             f"{f'blank {b}':>16s}" for b in blanks)]
         for key, label in (("amplitude_mm", "wrong way mm"), ("onset_after_mask", "onset (ticks)"),
-                           ("tension_other_at_start", "tension other"), ("tension_own_at_start", "tension own")):
+                           ("tension_other_at_start", "tension other"), ("tension_own_at_start", "tension own"),
+                           ("peak_speed", "peak m/s")):
             for consistent in (True, False):
                 cells = [_fmt(configs[config_name(consistent, b)][key]) for b in blanks]
                 lines.append(f"{label + ' ' + ('c' if consistent else 'i'):14s}" + "".join(f"{x:>16s}" for x in cells))
@@ -556,6 +605,7 @@ def _table(pacing: str, result: dict[str, Any], blanks: list[int], head: str, su
                        ("prime_plan_after_prime", "prime plan"), ("mask_plan_after_mask", "mask plan"),
                        ("tension_other_at_start", "tension other"), ("tension_own_at_start", "tension own"),
                        ("arrival_after_mask", "arrival"), ("running_time_std", "arrival std"),
+                       ("peak_speed", "peak m/s"), ("arrival_period", "arrival period"),
                        ("no_arrival", "no arrival"), ("largest_tick_lag", "largest lag")):
         for consistent in (True, False):
             cells = [_fmt(configs[config_name(consistent, b)][key]) for b in blanks]
@@ -637,14 +687,15 @@ def _plot(clean: dict[str, dict[tuple[bool, int], list[Trial]]], summary: dict[s
 def _plot_mechanism(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: Path) -> None:
     """Where the amplitude comes from (``priming_mechanism.png``), every kept inconsistent trial a point:
     when the two plans were made and when the behavior started them (from mask onset); the difference of
-    their tensions then against the wrong-way amplitude; and the amplitude against the blank for each set
-    (the pacings and the ablations)."""
+    their tensions then against the wrong-way amplitude; the amplitude against the blank for each set
+    (the pacings and the ablations); and each trial's peak speed against how far it went the wrong way
+    (line 1609), consistent trials too."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (when, why, blank) = plt.subplots(1, 3, figsize=(13, 3.9))
+    fig, (when, why, blank, fast) = plt.subplots(1, 4, figsize=(17, 3.9))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (name, by_config) in enumerate(sorted(clean.items())):
         colour = colours[i % len(colours)]
@@ -666,6 +717,9 @@ def _plot_mechanism(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: 
         blanks = sorted({b for (c, b) in by_config if not c})
         means = [_mean([t.amplitude() * 1000 for t in by_config[(False, b)]]) or 0.0 for b in blanks]
         blank.plot(blanks, means, marker="o", color=colour, label=name)
+        every = [t for ts in by_config.values() for t in ts]
+        fast.scatter([t.amplitude() * 1000 for t in every], [t.peak_speed() for t in every], s=9, color=colour,
+                     alpha=0.6, label=name)
     when.axhline(0, color="k", lw=0.6)
     when.set_xlabel("blank (ticks)")
     when.set_ylabel("tick, from mask onset")
@@ -679,7 +733,11 @@ def _plot_mechanism(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: 
     blank.set_ylabel("mean wrong-way amplitude (mm)")
     blank.set_title("inconsistent trials, each set", fontsize=8)
     blank.legend(fontsize=6)
-    for ax in (when, why, blank):
+    fast.set_xlabel("wrong-way amplitude (mm)")
+    fast.set_ylabel("peak speed (m/s)")
+    fast.set_title("the further astray, the faster the correction", fontsize=8)
+    fast.legend(fontsize=6)
+    for ax in (when, why, blank, fast):
         ax.grid(alpha=0.3)
     fig.savefig(out / "priming_mechanism.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
@@ -689,13 +747,14 @@ def _write_csv(clean: dict[str, dict[tuple[bool, int], list[Trial]]], out: Path)
     with open(out / "priming_trials.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["pacing", "consistent", "blank", "trial", "target", "prime_onset", "mask_onset", "prime_plan",
-                    "mask_plan", "start", "tension_own", "tension_other", "arrived", "running_time", "amplitude_mm"])
+                    "mask_plan", "start", "tension_own", "tension_other", "arrived", "running_time", "amplitude_mm",
+                    "peak_speed", "rest"])
         for pacing, by_config in clean.items():
             for (consistent, blank), trials in sorted(by_config.items()):
                 for t in trials:
                     w.writerow([pacing, consistent, blank, t.index, t.target, t.prime_onset, t.mask_onset, t.prime_plan,
                                 t.mask_plan, t.start, t.tension(True), t.tension(False), t.arrived, t.running_time,
-                                round(t.amplitude() * 1000, 4)])
+                                round(t.amplitude() * 1000, 4), round(t.peak_speed(), 4), t.rest])
     with open(out / "fig28.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["pacing", "consistent", "blank", "ticks_since_prime", "mean_mm", "std_mm", "trials"])

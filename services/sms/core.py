@@ -527,6 +527,7 @@ class SmsCore(Core):
         if any(r.own and self.tick - r.started > limit for r in running):  # it never saw its arrival: give it up
             return self._end_movement(running, outputs, "abandoned")
         commands += [{"motor": motor, "value": float(value)} for motor, value in summed.items()]
+        commands += self._limit(running)
         if commands:
             plan = ",".join(r.template for r in running)
             module = taken.get("arm") or next(iter(taken.values()))  # the arm's module, else the hand's
@@ -534,6 +535,16 @@ class SmsCore(Core):
         if learning:
             outputs["learning"] = learning
         return outputs
+
+    def _limit(self, running: list[RunningPlan]) -> list[dict[str, Any]]:
+        """The movement's maximal total force, which its own plan sets (ch. 7): none if its template has no limit."""
+        own = next((r for r in running if r.own and r.last is not None), None)
+        spec = own.plan.network.priming if own is not None else None
+        if own is None or spec is None or spec.limit is None or own.last is None:
+            return []
+        strayed = own.last.env.get(spec.limit.strayed, 0.0)
+        value = spec.limit.newtons * self.params.priming.limit(strayed if math.isfinite(strayed) else 0.0)
+        return [{"motor": spec.limit.motor, "value": value}]
 
     def _end_movement(self, running: list[RunningPlan], outputs: Outputs, event: str = "ended") -> Outputs:
         """Every plan of the movement stops, and their motors are sent 0 (ch. 7).

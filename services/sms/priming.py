@@ -73,6 +73,8 @@ class PrimingParams:
     expected: list[str] = field(default_factory=list)  # templates the instructions' expectation pre-selects
     tension: TensionParams = TensionParams()  # how a plan's tension rises while it waits and falls once it runs
     force: float = 10.0  # the behavior's specified force for its own plan, all the movement (MOVING_FORCE_DEF)
+    max_force: float = 8.0  # the movement's maximal total force, in the same units (its template's limit says where)
+    speedup: float = 0.0  # how much the limit rises per metre the movement has strayed the wrong way (1/m; 0: fixed)
     wait_limit: int = 2000  # ticks a ready plan waits for a behavior before it is given up
     movement_limit: int = 1500  # ticks a movement may run without its own plan arriving before it is abandoned
 
@@ -81,12 +83,24 @@ class PrimingParams:
         """Whether the SMS primes at all (the original SMS does not)."""
         return bool(self.expected)
 
+    def limit(self, strayed: float) -> float:
+        """The movement's maximal total force once it has strayed `strayed` m the wrong way (line 1609).
+
+        The chapter tunes the maximal speed "dynamically": a participant "would correct his or her
+        movement with higher maximal speed when the finger was moving further towards the wrong
+        direction". Here the limit grows linearly with the farthest the movement has gone the wrong
+        way; that distance comes from the movement, never from the blank.
+        """
+        return self.max_force * (1.0 + self.speedup * max(0.0, strayed))
+
     def check(self) -> None:
         """Reject a priming declaration that cannot run, naming the key."""
         if not all(isinstance(t, str) and t for t in self.expected):
             raise ValueError(f"expected: expected a list of template names, got {self.expected!r}")
-        if not (math.isfinite(self.force) and self.force >= 0):
-            raise ValueError(f"force: expected a number >= 0 (the agent's units of force), got {self.force!r}")
+        for name in ("force", "max_force", "speedup"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: expected a number >= 0, got {value!r}")
         for name in ("wait_limit", "movement_limit"):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):

@@ -31,8 +31,9 @@ A network file (TOML, see ``networks/grip.toml``) declares a motor plan template
 - ``expectation`` (optional): the plan's check points (see ``CodeletSpec``), its own record of
   its progress (the SMS reads ``final``);
 - ``priming`` (optional, ch. 7): the target the template awaits when an expectation has
-  pre-selected it (see ``PrimingSpec``): ``cue``, a condition on the inputs, and ``bind``,
-  the command values its data specifies (``target_x = "places_ur_x"``).
+  pre-selected it (see ``PrimingSpec``): ``cue``, a condition on the inputs, ``bind``,
+  the command values its data specifies (``target_x = "places_ur_x"``), and ``limit``, the
+  motor that takes the movement's maximal total force (``LimitSpec``).
 
 Each step of a motor plan (an MPT instance with its values bound) every module runs once
 on the same data, then the wires and nodes resolve, so each line gets at most one command:
@@ -57,6 +58,7 @@ choice was that command, else 0), and is evaluated on the module's data of the l
 
 from __future__ import annotations
 
+import math
 import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -200,6 +202,21 @@ class CodeletSpec:
 
 
 @dataclass(frozen=True)
+class LimitSpec:
+    """Where the behavior's own plan sets its movement's maximal total force (ch. 7, lines 1605 and 1609).
+
+    ``motor`` takes it, ``newtons`` per unit of the SMS's maximal force (the agent's units, as the
+    line's commands); ``strayed`` names the plan's signal or memory saying how far (m) the movement
+    has gone the wrong way, by which the SMS raises the limit ("higher maximal speed when the finger
+    was moving further towards the wrong direction").
+    """
+
+    motor: str
+    newtons: float
+    strayed: str
+
+
+@dataclass(frozen=True)
 class PrimingSpec:
     """The target a pre-selected template awaits (ch. 7): when it appears, a ready plan is specified.
 
@@ -212,6 +229,7 @@ class PrimingSpec:
 
     cues: tuple[Expression, ...]
     bind: tuple[tuple[str, Expression], ...]
+    limit: LimitSpec | None = None
 
     def fires(self, inputs: Mapping[str, float]) -> bool:
         """Whether an awaited target is in the data."""
@@ -461,7 +479,7 @@ def parse_network(text: str, source: str, vocabulary: Vocabulary) -> Network:
     expectation = None
     if "expectation" in data:
         expectation = _codelet(r, data["expectation"], known, taken)
-    priming = _priming(r, data["priming"], set(inputs), values) if "priming" in data else None
+    priming = _priming(r, data["priming"], set(inputs), values, known) if "priming" in data else None
     wires, feeds = _wires(r, data["wires"], modules, nodes, lines)
     nodes, order = _resolve(r, modules, nodes, feeds, lines)
     levels = _levels(r, data["levels"], modules, nodes)
@@ -650,11 +668,11 @@ def _codelet(r: _Reader, spec: Any, known: set[str], taken: dict) -> CodeletSpec
     return CodeletSpec(variables, track, points)
 
 
-def _priming(r: _Reader, spec: Any, inputs: set[str], values: Mapping[str, float]) -> PrimingSpec:
-    """The ``[priming]`` table: the cue or cues (on the inputs) and the values their data binds."""
+def _priming(r: _Reader, spec: Any, inputs: set[str], values: Mapping[str, float], known: set[str]) -> PrimingSpec:
+    """The ``[priming]`` table: the cue or cues (on the inputs), the values their data binds, the limit's motor."""
     where = "priming"
     table = r.table(spec, where)
-    r.keys(table, where, ("cue", "bind", "doc"), ("cue",))
+    r.keys(table, where, ("cue", "bind", "limit", "doc"), ("cue",))
     given = table["cue"]
     listed = given if isinstance(given, list) else [given]
     if not listed:
@@ -666,7 +684,21 @@ def _priming(r: _Reader, spec: Any, inputs: set[str], values: Mapping[str, float
         if name not in values:
             raise r.fail(f"{where}.bind.{name}", f"not a value of this template; values: {', '.join(values) or 'none'}")
         bind.append((name, r.expression(expr, f"{where}.bind.{name}", inputs)))
-    return PrimingSpec(cues, tuple(bind))
+    return PrimingSpec(cues, tuple(bind), _limit(r, table["limit"], known) if "limit" in table else None)
+
+
+def _limit(r: _Reader, spec: Any, known: set[str]) -> LimitSpec:
+    """``[priming] limit = { motor, newtons, strayed }``: where the movement's maximal total force goes."""
+    where = "priming.limit"
+    table = r.table(spec, where)
+    r.keys(table, where, ("motor", "newtons", "strayed", "doc"), ("motor", "newtons", "strayed"))
+    newtons = r.number(table["newtons"], f"{where}.newtons")
+    if not (math.isfinite(newtons) and newtons > 0):
+        raise r.fail(f"{where}.newtons", f"expected a number > 0 (N per unit of force), got {newtons!r}")
+    strayed = r.string(table["strayed"], f"{where}.strayed")
+    if strayed not in known:
+        raise r.fail(f"{where}.strayed", f"not a name of this template (a signal or memory), got {strayed!r}")
+    return LimitSpec(r.string(table["motor"], f"{where}.motor"), newtons, strayed)
 
 
 def _wire_list(r: _Reader, raw: Any) -> list[tuple[str, str, str, str]]:

@@ -24,10 +24,11 @@
   Motor: one actuator along the diagonal (a site transmission whose gear is the unit vector
   from the fixation to ur; sim.finger_world checks it is).  The agent's motors force_ur and
   force_dl (N, each >= 0) pull toward their places; the world sends their difference,
-  force_ur - force_dl, to this actuator, clipped to its ctrlrange: the maximal total force
-  1.2 N, so a top speed of 1.2 / 2 = 0.6 m/s (our calibration: the chapter limits the total
-  force, and so the speed, without giving a number).  sim.finger_world reads the limit from
-  the compiled model.
+  force_ur - force_dl, to this actuator, clipped to the movement's maximal total force, which
+  the agent sets (motor force_limit; the SMS's is 1.2 N, a top speed of 1.2 / 2 = 0.6 m/s, a
+  little more for a movement that has gone the wrong way), and never more than the ctrlrange,
+  2 N: the finger's strongest (chosen; the chapter limits the total force, and so the speed,
+  without giving a number).  sim.finger_world reads the ctrlrange from the compiled model.
 -->
 <mujoco model="point">
   <compiler angle="radian" autolimits="true"/>
@@ -52,6 +53,6 @@
   </worldbody>
 
   <actuator>
-    <motor name="diagonal" site="finger" gear="0.7071067811865476 0.7071067811865476 0 0 0 0" ctrlrange="-1.2 1.2"/>
+    <motor name="diagonal" site="finger" gear="0.7071067811865476 0.7071067811865476 0 0 0 0" ctrlrange="-2 2"/>
   </actuator>
 </mujoco>

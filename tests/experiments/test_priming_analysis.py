@@ -8,11 +8,14 @@ from pathlib import Path
 import pytest
 
 from lida.experiments import runner
-from lida.experiments.priming import Trial, claims, configuration, kept, trajectory, trend
+from lida.experiments.priming import Trial, claims, configuration, kept, speed_claim, trajectory, trend
 
 
 def trial(index: int, arrive_after: int, wrong: float = 0.0, consistent: bool = False, blank: int = 30) -> Trial:
-    """A trial: still until 200 ticks after mask onset, `wrong` m the wrong way, then straight to the target."""
+    """A trial: still until 200 ticks after mask onset, `wrong` m the wrong way, then straight to the target.
+
+    Its speed at each frame is the change of the distance since the frame before (5 ticks, m/s).
+    """
     prime, mask = 1000, 1010 + blank
     ticks = list(range(prime, mask + arrive_after + 1, 5))
     distance = []
@@ -25,8 +28,9 @@ def trial(index: int, arrive_after: int, wrong: float = 0.0, consistent: bool = 
         else:
             d = max(0.0, 0.1 + wrong - (0.1 + wrong - 0.01) * (s - 240) / (arrive_after - 240))
         distance.append(d)
+    speed = [0.0] + [abs(b - a) / 0.005 for a, b in zip(distance, distance[1:], strict=False)]
     return Trial(index, consistent, blank, "ur", prime, mask, mask + arrive_after, mask + arrive_after, ticks, distance,
-                 start=mask + 190)
+                 speed, start=mask + 190)
 
 
 def test_table4_discards_trials_more_than_one_std_from_the_mean_running_time():
@@ -114,3 +118,13 @@ def test_a_run_stopped_short_is_run_again_though_its_recording_was_closed(tmp_pa
     monkeypatch.setattr(runner, "run_condition", lambda c, out, port: ran.append(c.name) or runner.Run(c, out, 1.0, 0))
     runner.run_all([cut], tmp_path, resume=True)
     assert ran == ["a"]
+
+
+def test_the_peak_speed_is_the_fastest_frame_before_arrival_and_its_claim_follows_the_trend():
+    slow, fast = trial(0, 420), trial(1, 300)
+    assert slow.peak_speed() == pytest.approx((0.1 - 0.01) / 0.180, rel=0.05)  # 90 mm in 180 ticks (ms)
+    assert fast.peak_speed() > slow.peak_speed()
+    rising = {False: trend({0: [600.0, 601.0], 20: [620.0, 621.0], 40: [640.0, 639.0]}),
+              True: trend({0: [600.0, 601.0], 20: [601.0, 600.0], 40: [600.0, 601.0]})}
+    assert speed_claim(rising)["holds"] is True
+    assert speed_claim({False: rising[True], True: rising[True]})["holds"] is False

@@ -2,8 +2,10 @@
 
 What the chapter states, measured from the finger: inconsistent trials first go the wrong way, the more so the
 longer the blank; consistent trials go straight; the prime's plan was made before the mask's and has the more
-tension when the behavior starts both. And the two ablations: no tension growth, no wrong way; a slower conscious
-path, a later onset and (as said in ``ABLATIONS`` before it was run) a smaller amplitude at a long blank.
+tension when the behavior starts both; the longer blank's inconsistent movement reaches a higher peak speed, and the
+arrival period brings the finger to rest on the target. And the ablations: no tension growth, no wrong way; a
+slower conscious path, a later onset and (as said in ``ABLATIONS`` before it was run) a smaller amplitude at a long
+blank; a fixed maximal force, the same peak speed at every blank.
 """
 
 from __future__ import annotations
@@ -27,6 +29,10 @@ def trials(consistent: bool, blank: int, ablation: str | None = None):
 
 def amplitude_mm(consistent: bool, blank: int, ablation: str | None = None) -> float:
     return statistics.mean(t.amplitude() * 1000 for t in trials(consistent, blank, ablation))
+
+
+def peak(consistent: bool, blank: int, ablation: str | None = None) -> float:
+    return statistics.mean(t.peak_speed() for t in trials(consistent, blank, ablation))
 
 
 def onset(consistent: bool, blank: int, ablation: str | None = None) -> float:
@@ -69,3 +75,22 @@ def test_a_slower_conscious_path_starts_later(blank):
 def test_a_slower_conscious_path_gives_less_wrong_way_at_a_long_blank():
     """Both plans wait longer; with the rise of tension slowing, their difference shrinks (ABLATIONS' prediction)."""
     assert amplitude_mm(False, 50, "slow_conscious") < amplitude_mm(False, 50)
+
+
+def test_a_movement_that_went_further_the_wrong_way_corrects_faster():
+    """Line 1609: inconsistent, the longer blank's movement has the higher peak speed; consistent ones do not differ."""
+    assert peak(False, 0) < peak(False, 20) < peak(False, 50)
+    assert peak(False, 50) > 1.05 * peak(True, 50)
+    assert abs(peak(True, 50) - peak(True, 0)) < 0.005 * peak(True, 0)
+
+
+def test_with_a_fixed_maximal_force_the_peak_speed_does_not_depend_on_the_blank():
+    assert abs(peak(False, 50, "fixed_limit") - peak(False, 0, "fixed_limit")) < 0.005 * peak(False, 0, "fixed_limit")
+    assert peak(False, 50, "fixed_limit") < peak(False, 50)
+
+
+def test_the_arrival_period_brings_the_finger_to_rest_on_the_target():
+    """Line 1611: after its arrival (10 mm) the finger slows linearly and rests on the target; then the trial ends."""
+    for t in trials(False, 30):
+        assert t.arrived >= 0 and 20 <= t.rest - t.arrived <= 60
+        assert t.at(t.rest - t.prime_onset) < 0.001

@@ -12,7 +12,7 @@ from services.runtime.envelope import Message
 from services.runtime.schemas import registry
 from sim.core import SimCore, SimParams
 from sim.experimenter import LiftTrials, PrimingTrials, PushTrials
-from sim.finger_world import DISPLAY, MOTORS, FingerWorld
+from sim.finger_world import DISPLAY, LIMIT, MOTORS, FingerWorld
 from sim.sensors import SensorSpec, SensorSuite
 from sim.world import WORLDS_DIR
 
@@ -68,10 +68,10 @@ def world() -> FingerWorld:
 
 def test_model_builds_and_its_geometry_comes_from_the_file(world: FingerWorld) -> None:
     assert world.model.opt.timestep == 0.001
-    assert world.motors == MOTORS == ("force_ur", "force_dl")
+    assert world.motors == (*MOTORS, LIMIT) == ("force_ur", "force_dl", "force_limit")
     g = world.geometry.as_dict()
     assert g["places"]["ur"] == pytest.approx([D, D]) and g["places"]["dl"] == pytest.approx([-D, -D])
-    assert (g["max_force"], g["finger_mass"], g["damping"], g["arrival"]) == pytest.approx((1.2, 0.05, 2.0, 0.010))
+    assert (g["max_force"], g["finger_mass"], g["damping"], g["arrival"]) == pytest.approx((2.0, 0.05, 2.0, 0.010))
     assert world.position() == (0.0, 0.0) and world.distance("ur") == pytest.approx(0.10, abs=1e-12)
     assert world.places() == pytest.approx({"ur_x": D, "ur_y": D, "dl_x": -D, "dl_y": -D})
     drive(world, 500)
@@ -79,8 +79,8 @@ def test_model_builds_and_its_geometry_comes_from_the_file(world: FingerWorld) -
 
 
 def test_the_top_speed_is_the_maximal_force_over_the_damping(world: FingerWorld) -> None:
-    """10 N is clipped to 1.2 N: the speed approaches 1.2 / 2 = 0.6 m/s and never exceeds it."""
-    speeds = drive(world, 500, force_ur=10.0)
+    """10 N is clipped to the movement's limit, 1.2 N: the speed approaches 1.2 / 2 = 0.6 m/s and never exceeds it."""
+    speeds = drive(world, 500, force_ur=10.0, force_limit=1.2)
     assert max(speeds) <= 0.6 + 1e-9
     assert speeds[-1] == pytest.approx(0.6, abs=1e-4)
     tau = world.geometry.finger_mass / world.geometry.damping  # 25 ms
@@ -88,7 +88,44 @@ def test_the_top_speed_is_the_maximal_force_over_the_damping(world: FingerWorld)
     x, y = world.position()
     assert x == pytest.approx(y) and x > 0.0  # straight along the diagonal toward ur
     assert world.truth()["force"] == 1.2 and world.truth()["commanded"] == [10.0, 0.0]
+    assert world.truth()["limit"] == 1.2
 
+
+def test_the_limit_is_the_agents_up_to_the_ctrlrange(world: FingerWorld) -> None:
+    """No limit set: the ctrlrange (2 N); a limit above it is the ctrlrange; a restart forgets the agent's."""
+    drive(world, 1, force_ur=10.0)
+    assert world.truth()["force"] == 2.0 and world.truth()["limit"] == 2.0
+    drive(world, 1, force_limit=1.5)
+    assert world.truth()["force"] == 1.5
+    drive(world, 1, force_limit=7.0)
+    assert world.truth()["force"] == 2.0 and world.truth()["limit"] == 2.0
+    drive(world, 1, force_limit=1.0, force_dl=12.0)
+    assert world.truth()["force"] == -1.0  # the limit holds both ways
+    world.restart()
+    assert world.truth()["limit"] == 2.0 and world.truth()["commanded"] == [0.0, 0.0]
+
+
+def test_the_arrival_period_slows_the_finger_linearly_to_rest_on_the_place(world: FingerWorld) -> None:
+    """Dong's arrival period (line 1611): from its speed and distance then, the speed falls linearly to rest."""
+    world.apply([{"motor": "force_ur", "value": 1.2}, {"motor": "force_limit", "value": 1.2}])
+    while world.distance("ur") > 0.010:
+        world.step()
+    entry = math.hypot(*world.velocity())
+    assert 0.55 < entry <= 0.6
+    world.arrive_at("ur")
+    speeds = [entry]
+    while world.arriving():
+        world.step()
+        speeds.append(math.hypot(*world.velocity()))
+        world.apply([{"motor": "force_ur", "value": 5.0}])  # ignored in the arrival period
+        assert world.truth()["force"] == 0.0 and world.truth()["arriving"]
+    falls = [a - b for a, b in zip(speeds, speeds[1:], strict=False)]
+    assert max(falls) - min(falls[:-1]) < 1e-9  # linear in time (the last step only reaches 0)
+    assert falls[0] == pytest.approx(entry * entry / (2 * 0.010) * 1e-3, rel=0.05)
+    assert world.arrived() and speeds[-1] == 0.0
+    assert world.distance("ur") < 0.0006  # on the place, within one step's travel
+    drive(world, 50)
+    assert world.arrived() and world.distance("ur") < 0.0006  # and it stays at rest
 
 def test_forces_add_along_the_diagonal(world: FingerWorld) -> None:
     both = FingerWorld(POINT, arrival=0.010)
@@ -162,19 +199,24 @@ def test_phase_boundaries_do_not_depend_on_the_sensing_period() -> None:
 
 
 def test_force_ur_alone_arrives_and_the_next_trial_starts_back_at_the_fixation() -> None:
-    """The trial ends at the tick the distance is first <= 10 mm; tail ticks later the finger is back, at rest."""
+    """It arrives at the tick the distance is first <= 10 mm; the trial ends when the arrival period brings it to
+    rest on the target; tail ticks later the finger is back, at rest."""
     core = SimCore(finger(), seed=0)
     mask = 30  # fixation 20 + prime 10 + blank 0
-    frames = run(core, 600, {mask: motor(force_ur=1.2)})
+    frames = run(core, 600, {mask: motor(force_ur=1.2, force_limit=1.2)})
     distances = {tick: f["truth"]["distance"] for tick, f in frames.items() if f["truth"]["trial"] == 0}
     arrival = min(tick for tick, d in distances.items() if tick >= mask and d <= 0.010)
     truth = frames[arrival]["truth"]
-    assert truth["arrived"] == truth["ended"] == arrival and truth["phase"] == "tail"
-    assert frames[arrival - 1]["truth"]["phase"] == "mask" and distances[arrival - 1] > 0.010
-    assert shown(frames[arrival]["sensors"]) == {"fixation"}  # the masks are gone with the arrival
-    assert "red_ring_ur" in shown(frames[arrival - 1]["sensors"])
+    assert truth["arrived"] == arrival and truth["ended"] == -1 and truth["phase"] == "mask" and truth["arriving"]
+    assert frames[arrival - 1]["truth"]["arrived"] == -1 and distances[arrival - 1] > 0.010
+    end = next(tick for tick, f in frames.items() if f["truth"]["ended"] >= 0)
+    assert frames[end]["truth"]["ended"] == end and frames[end]["truth"]["phase"] == "tail"
+    assert 30 <= end - arrival <= 40  # 2 d / v0: 20 mm at 0.6 m/s
+    assert distances[end] < 0.0006 and frames[end]["truth"]["velocity"] == [0.0, 0.0]
+    assert shown(frames[end]["sensors"]) == {"fixation"}  # the masks are gone once it rests
+    assert "red_ring_ur" in shown(frames[end - 1]["sensors"])
     assert 0.17 <= (arrival - mask + 1) / 1000 <= 0.18  # from rest: 0.09 m at up to 0.6 m/s, tau 25 ms
-    start = arrival + 30  # the tail
+    start = end + 30  # the tail
     assert frames[start - 1]["truth"]["trial"] == 0 and frames[start - 1]["truth"]["phase"] == "tail"
     nxt = frames[start]["truth"]
     assert (nxt["trial"], nxt["trial_start"], nxt["phase"], nxt["target"]) == (1, start, "fixation", "dl")
@@ -262,7 +304,7 @@ def test_frames_fit_the_schemas_and_runs_are_deterministic() -> None:
     assert set(frame["sensors"]["places"]) == {"ur_x", "ur_y", "dl_x", "dl_y"}
     assert set(frame["truth"]) == {
         "trial", "phase", "blank", "consistent", "target", "prime_place", "trial_start", "prime_onset",
-        "mask_onset", "arrived", "ended", "finger", "velocity", "distance", "commanded", "force",
+        "mask_onset", "arrived", "ended", "finger", "velocity", "distance", "commanded", "force", "limit", "arriving",
     }  # fmt: skip
     noise = [f["sensors"]["finger"]["x"] - f["truth"]["finger"][0] for f in a.values()]
     assert 0.0003 < math.sqrt(sum(n * n for n in noise) / len(noise)) < 0.0007
@@ -271,7 +313,7 @@ def test_frames_fit_the_schemas_and_runs_are_deterministic() -> None:
 def test_the_geometry_is_published_by_the_core() -> None:
     g = SimCore(finger(), seed=0).geometry
     assert set(g) == {"fixation", "places", "arrival", "max_force", "finger_mass", "damping"}
-    assert g["max_force"] == 1.2 and g["places"]["ur"] == pytest.approx([D, D])
+    assert g["max_force"] == 2.0 and g["places"]["ur"] == pytest.approx([D, D])
 
 
 @pytest.mark.parametrize(

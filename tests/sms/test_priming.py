@@ -55,8 +55,13 @@ def step(sms: SmsCore, tick: int, frame: dict | None = None, action: str | None 
 
 
 def forces(out: dict) -> dict[str, float]:
-    """The motor values of this step's commands (motor -> value)."""
-    return {c["motor"]: c["value"] for m in out.get("motor", []) for c in m["commands"]}
+    """The forces of this step's commands (motor -> value), without the movement's limit."""
+    return {c["motor"]: c["value"] for m in out.get("motor", []) for c in m["commands"] if c["motor"] != "force_limit"}
+
+
+def limit(out: dict) -> float | None:
+    """The movement's maximal total force this step's commands set (N), if any."""
+    return next((c["value"] for m in out.get("motor", []) for c in m["commands"] if c["motor"] == "force_limit"), None)
 
 
 # ----- tension ------------------------------------------------------------------------------
@@ -263,3 +268,30 @@ def test_a_movement_that_never_sees_its_arrival_is_abandoned():
     assert forces(out) == {"force_ur": 0.0}
     step(sms, 600, dorsal(red_disk_dl=1))
     assert sms.plans["point_dl"].ready  # the next prime readies a plan again
+
+
+# ----- the movement's maximal total force (lines 1605, 1609) ---------------------------------
+def _stray(speedup: float, path: list[float]) -> list[float | None]:
+    """The limit the movement sets at each frame while the finger goes along the diagonal by `path` (m toward ur)."""
+    sms = core(speedup=speedup)
+    step(sms, 5, dorsal(red_disk_dl=1))  # the prime: a plan for dl waits
+    step(sms, 10, dorsal())
+    step(sms, 20, dorsal(red_ring_ur=1))  # the mask: a plan for ur
+    out = step(sms, 30, dorsal(red_ring_ur=1), action="point_ur")
+    limits = [limit(out)]
+    for k, s in enumerate(path):
+        limits.append(limit(step(sms, 31 + k, dorsal((s / math.sqrt(2), s / math.sqrt(2)), red_ring_ur=1))))
+    return limits
+
+
+def test_the_movement_sets_its_maximal_total_force_and_raises_it_the_further_it_strayed():
+    """Going the wrong way (toward dl) by up to 20 mm raises the limit by speedup per m; coming back keeps it."""
+    path = [-0.005, -0.010, -0.020, -0.010, 0.0, 0.030]
+    limits = _stray(5.0, path)
+    assert limits[0] == pytest.approx(0.15 * 8.0)  # 1.2 N before it has moved
+    assert limits[1:] == pytest.approx([1.2 * (1 + 5.0 * d) for d in (0.005, 0.010, 0.020, 0.020, 0.020, 0.020)])
+    assert _stray(0.0, path) == pytest.approx([1.2] * 7)  # no speedup: the same limit throughout
+
+
+def test_a_movement_that_never_strays_keeps_the_base_limit():
+    assert _stray(5.0, [0.005, 0.010, 0.030, 0.060]) == pytest.approx([1.2] * 5)

@@ -276,7 +276,8 @@ def parser() -> argparse.ArgumentParser:
     )
     experiment.add_argument(
         "--no-ablations", action="store_true",
-        help="priming: leave out the ablations (no tension growth; a slower conscious path), lockstep condition sets",
+        help="priming: leave out the ablations (no tension growth; a slower conscious path; a fixed maximal force), "
+             "lockstep condition sets",
     )
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")

@@ -167,6 +167,41 @@ def mean_band(values: list[float]) -> tuple[float, float, int]:
     return mean, half, n
 
 
+# ----------------------------------------------------------------------------- the shape of Fig. 19
+#: "The error peaks in the first part of the movement (at virtual time 23), and then goes down" (line 1221).
+#: The chapter gives the peak's unit, not the sizes; these are ours, stated before any run was judged:
+PEAK_UNIT = 23  # the chapter's
+EARLY = 35  # units: the first part of the 6-65 range (its first half)
+RISE = 0.10  # the peak is at least 10 % above the curve's start (a rise to it, not a curve that starts high)
+DECLINE = 0.20  # the curve ends at least 20 % below the peak (it goes down, not flat after a bump)
+SMOOTH = 5  # units: a centred running mean, so that one noisy unit is not a peak
+
+
+def early_peak(units: list[int], means: list[float]) -> dict[str, Any]:
+    """Whether a curve (mean error by unit) rises to an early peak and then declines, as Fig. 19 does.
+
+    On the running mean over ``SMOOTH`` units: the peak must be at a unit <= ``EARLY``, at least ``RISE``
+    (relative) above the first value, and the last value at least ``DECLINE`` below it. A rising curve
+    (its peak at the end) and a flat one (no rise, no decline) both fail.
+    """
+    if len(units) < SMOOTH or len(units) != len(means):
+        why = f"too few units ({len(units)}) to judge a shape"
+        return {"holds": False, "chapter_peak_units": PEAK_UNIT, "why": why}
+    values = np.array(means, dtype=float)
+    kernel = np.ones(SMOOTH) / SMOOTH
+    padded = np.pad(values, SMOOTH // 2, mode="edge")
+    smooth = np.convolve(padded, kernel, mode="valid")
+    k = int(np.argmax(smooth))
+    peak, first, last = float(smooth[k]), float(smooth[0]), float(smooth[-1])
+    scale = abs(peak) if peak != 0 else 1.0
+    rise, decline = (peak - first) / scale, (peak - last) / scale
+    holds = units[k] <= EARLY and rise >= RISE and decline >= DECLINE
+    return {"holds": bool(holds), "peak_units": int(units[k]), "peak_mm": _mm(peak), "rise": round(rise, 3),
+            "decline": round(decline, 3), "chapter_peak_units": PEAK_UNIT,
+            "why": f"smoothed peak at unit {units[k]} (the chapter's {PEAK_UNIT}; early: <= {EARLY}), "
+                   f"{rise:.0%} above the start (>= {RISE:.0%}), the end {decline:.0%} below it (>= {DECLINE:.0%})"}
+
+
 # ----------------------------------------------------------------------------- the figures
 def fig19(runs: list[Run]) -> dict[str, Any]:
     """The error at the stop by duration (units 6-65): overestimated? where does it peak?"""
@@ -198,6 +233,8 @@ def fig19(runs: list[Run]) -> dict[str, Any]:
             "peak_units": top[0],
             "peak_mm": _mm(top[1]),
             "by_units": [{"units": u, "mean_mm": _mm(m), "n": len(steps[u])} for u, m in trajectory],
+            "shape": early_peak([u for u, _ in trajectory if u >= DURATIONS[0]],
+                                [m for u, m in trajectory if u >= DURATIONS[0]]),
         }
     if rows:
         everything = [e for u in units for e in by_units[u]]
@@ -210,6 +247,7 @@ def fig19(runs: list[Run]) -> dict[str, Any]:
             peak_mm=_mm(means[peak]),
             last_mm=_mm(means[-1]),
             shown_minus_truth_max_mm=_mm(shown_gap),
+            shape=early_peak(units, means),
         )
     return out
 
@@ -286,23 +324,23 @@ def statements(f19: dict[str, Any], f20: dict[str, Any]) -> list[dict[str, Any]]
                 f19["mean_error_mm"] > 0,
             )
         )
-        early = f19["peak_units"] <= 35 and f19["last_mm"] < f19["peak_mm"]
         during = f19.get("during_lift")
-        if during:
+        if during and "shape" in during:
             rows.append(
                 _row(
                     "Fig. 19",
-                    "(during the lifts) the error peaks early and then goes down",
-                    f"peak {during['peak_mm']} mm at unit {during['peak_units']} of the lifts",
-                    during["peak_units"] <= 35 and during["by_units"][-1]["mean_mm"] < during["peak_mm"],
+                    "(during the lifts) the error rises to an early peak and then goes down",
+                    f"{during['shape']['why']}",
+                    during["shape"]["holds"],
                 )
             )
+        shape = f19.get("shape") or early_peak([], [])
         rows.append(
             _row(
                 "Fig. 19",
-                "the error peaks early (at unit 23) and then goes down",
-                f"peak {f19['peak_mm']} mm at unit {f19['peak_units']}, {f19['last_mm']} mm at the last unit",
-                early,
+                f"the error rises to an early peak (at unit {PEAK_UNIT}) and then goes down",
+                shape["why"],
+                shape["holds"],
             )
         )
     rates = sorted((k for k in f20 if k.startswith("rate")), key=lambda k: int(k[4:]))

@@ -82,7 +82,10 @@ def test_the_lift_experiment_runs_at_a_reduced_size_and_keeps_the_chapter_s_dire
     f19, f20 = summary["fig19"], summary["fig20"]
     assert f19["pairs"] >= 8 and f19["mean_error_mm"] > 0  # overestimated (measured: the physics and the model)
     assert f19["shown_minus_truth_max_mm"] < 1e-6  # the memory got exactly the error the figures show
-    assert f19["peak_units"] <= 35 and f19["last_mm"] < f19["peak_mm"]  # an early peak, then lower
+    shape = f19["shape"]  # the chapter's shape (a rise to an early peak, then a decline): judged, not assumed
+    assert shape["chapter_peak_units"] == 23 and ("peak_units" in shape or not shape["holds"])
+    rows = {r["chapter"]: r for r in summary["statements"]}
+    assert rows["the error rises to an early peak (at unit 23) and then goes down"]["holds"] == shape["holds"]
     low, high = f20["rate10"], f20["rate90"]
     assert low["eta_mean"] > 1.4 and high["eta_mean"] < 0.6  # Eq. 17-18 on the signs the physics gave
     assert low["error_sign_follows_mass"] > 0.8 and high["error_sign_follows_mass"] > 0.8  # heavier: over

@@ -106,7 +106,7 @@ def test_the_priming_experiment_runs_at_a_reduced_size(tmp_path):
     for name in ("fig28_realtime.png", "fig28_lockstep.png", "amplitude_vs_blank.png", "priming_trials.csv",
                  "fig28.csv", "summary.json", "summary.txt", "priming_mechanism.png", "fig28_ablation_no_tension.png"):
         assert (out / name).is_file(), name
-    assert set(summary["ablations"]) == {"no_tension", "slow_conscious"}
+    assert set(summary["ablations"]) == {"no_tension", "slow_conscious", "fixed_limit"}
     (vanishes,) = summary["ablations"]["no_tension"]["predictions"]
     assert vanishes["holds"], vanishes  # no tension growth, no wrong way: the effect is the mechanism's
     later = summary["ablations"]["slow_conscious"]["predictions"][0]
@@ -120,6 +120,8 @@ def test_the_priming_experiment_runs_at_a_reduced_size(tmp_path):
         assert all(c["over_lag_bound"] >= 0 and c["rerun"] >= 0 for c in configs.values())
         assert [c["claim"] for c in result["claims"]][0] == "consistent goes straight to the target"
         assert configs["inconsistent_blank50"]["amplitude_mm"] > configs["inconsistent_blank0"]["amplitude_mm"]
+        assert configs["inconsistent_blank50"]["peak_speed"] > configs["inconsistent_blank0"]["peak_speed"]
+        assert all(20 <= c["arrival_period"] <= 60 for c in configs.values())  # then at rest on the target
     assert lida_experiment("priming", out, "--replot") == summary
     again = lida_experiment("priming", out, ports=12)  # resumed: every configuration is already run
     assert again == summary

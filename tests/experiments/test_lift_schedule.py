@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -35,7 +37,9 @@ def test_the_conditions_cover_both_figures_and_the_two_beyond_them():
 
 
 def test_a_statement_that_does_not_hold_says_so():
-    f19 = {"mean_error_mm": -0.2, "share_overestimated": 0.3, "peak_units": 50, "peak_mm": 0.1, "last_mm": 0.1}
+    units = list(range(6, 66))
+    f19 = {"mean_error_mm": -0.2, "share_overestimated": 0.3, "peak_units": 50, "peak_mm": 0.1, "last_mm": 0.1,
+           "shape": lift.early_peak(units, [0.1] * len(units))}
     rows = lift.statements(f19, {})
     assert [r["holds"] for r in rows] == [False, False]
     assert "NO" in lift.table({"statements": rows})
@@ -45,3 +49,26 @@ def test_the_band_is_the_mean_s_95_percent_interval():
     mean, half, n = lift.mean_band([1.0, 2.0, 3.0, 4.0])
     assert (mean, n) == (2.5, 4) and half == pytest.approx(1.96 * np.std([1, 2, 3, 4], ddof=1) / 2)
     assert lift.mean_band([])[2] == 0
+
+
+UNITS = list(range(6, 66))
+
+
+def test_the_shape_check_takes_a_rise_to_an_early_peak_then_a_decline():
+    hump = [1.0 + 2.0 * math.exp(-((u - 23) / 8) ** 2) - 0.01 * u for u in UNITS]
+    shape = lift.early_peak(UNITS, hump)
+    assert shape["holds"] and 20 <= shape["peak_units"] <= 26 and shape["chapter_peak_units"] == 23
+
+
+@pytest.mark.parametrize(
+    ("name", "curve"),
+    [
+        ("rising", [0.5 + 0.02 * u for u in UNITS]),
+        ("flat", [1.0 + 0.02 * math.sin(u) for u in UNITS]),
+        ("starts high and falls", [3.0 - 0.03 * u for u in UNITS]),  # no rise to the peak
+        ("late peak", [1.0 + 2.0 * math.exp(-((u - 50) / 6) ** 2) for u in UNITS]),
+        ("peak with no decline", [1.0 + min(u, 23) * 0.05 for u in UNITS]),
+    ],
+)
+def test_the_shape_check_rejects_curves_without_the_chapters_shape(name, curve):
+    assert not lift.early_peak(UNITS, curve)["holds"], name

@@ -31,7 +31,7 @@ from sim.experimenter import (
 )
 from sim.finger_world import FingerWorld
 from sim.kinematics import ik_hand_down
-from sim.push_world import PushWorld, StuckSensor
+from sim.push_world import AdvanceSensor, PushWorld, StuckSensor
 from sim.sensors import FINGER_GROUPS, PUSH_GROUPS, SensorPipeline, SensorSuite
 from sim.world import WORLD_VARIANTS, WORLDS_DIR, ArmDrive, ArmGeometry, GripWorld, ObjectOverrides
 
@@ -225,6 +225,7 @@ class SimCore(Core):
         self._lift_pose = None
         self._pipeline = SensorPipeline(params.sensors, self.rng, PUSH_GROUPS)
         self._stuck = StuckSensor()
+        self._advance = AdvanceSensor()
         self._next_tick = 0
 
     def _init_finger(self, params: SimParams) -> None:
@@ -297,8 +298,8 @@ class SimCore(Core):
     def _step_wheeled(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, list[dict[str, Any]]]:
         """``step`` for the push world: a trial may start, the commands apply, one physics step.
 
-        The frame holds the distance and bump sensors (noise and delay as declared) and the
-        stuck sensor (exact: the pose against the previous frame's); the truth the robot's
+        The frame holds the distance and bump sensors (noise and delay as declared), the stuck
+        sensor and the advance (exact: the pose against the previous frame's); the truth the robot's
         pose, the boxes' positions and the trial.
         """
         push = self.params.push
@@ -311,7 +312,9 @@ class SimCore(Core):
         frame = self._apply_and_step(tick, inputs)
         if frame is None:
             return {}
-        frame["stuck"] = self._stuck.read(self.world.pose())
+        pose = self.world.pose()
+        frame["stuck"] = self._stuck.read(pose)
+        frame["advance"] = self._advance.read(pose)
         shown = stimuli_at(self.params.stimuli, tick)
         if shown:
             frame["stimuli"] = shown

@@ -104,6 +104,25 @@ class StuckSensor:
         return int(moved <= self.distance and turned <= self.angle)
 
 
+class AdvanceSensor:
+    """How far the robot went forward since the last frame (m, along its heading then; backward < 0).
+
+    Chapter 6's rewards are about "forward movement" (line 1319); this is its measured reading (the
+    wheels' odometry, exact here), beside the commanded one (the forward command went out). ``read(pose)``
+    is called once per sensor frame with the robot's (x, y, yaw); the first frame reads 0.
+    """
+
+    def __init__(self) -> None:
+        self._last: tuple[float, float, float] | None = None
+
+    def read(self, pose: tuple[float, float, float]) -> float:
+        """The displacement since the previous frame's pose, projected on that pose's heading (m)."""
+        last, self._last = self._last, pose
+        if last is None:
+            return 0.0
+        return (pose[0] - last[0]) * math.cos(last[2]) + (pose[1] - last[1]) * math.sin(last[2])
+
+
 class PushWorld(MjWorld):
     """One MuJoCo world with the wheeled robot and the boxes, driven by named wheel speeds.
 

@@ -15,6 +15,11 @@ per run). What is measured comes from the recordings:
 Beyond the dissertation, which ran one agent per condition: several seeds per condition, each
 condition's mean with a 95 % confidence interval over the seeds, and a Welch t-test of each of the
 chapter's three claims, so the summary says which orderings hold and which are noise.
+
+The rewards are about "forward movement" (line 1319), which has two readings: the forward command went
+out (commanded), or the robot also went forward (measured: at least ``min_advance`` in the step, so that
+pressing on a wall earns nothing). Every condition runs under both (``READINGS``), and each reading has
+its own Table 3, Fig. 24 and claims.
 """
 
 from __future__ import annotations
@@ -63,6 +68,8 @@ TABLE3 = {
     "random": 0.2338,
 }
 LEARNING = ("constant_0.1", "constant_0.5", "constant_0.9", "dynamic")
+#: The readings of "forward movement" and the push template's value that selects each (networks/push.toml).
+READINGS: dict[str, float] = {"commanded": 0.0, "measured": 1.0}
 
 
 @dataclass(frozen=True)
@@ -80,16 +87,18 @@ QUICK = Size(trials=2, steps=100, seeds=1, sample=10)
 
 
 def conditions(size: Size, seed: int = 0) -> list[Condition]:
-    """Every run: each condition with each seed."""
+    """Every run: each condition under each reading with each seed (named ``<condition>_<reading>_seed<k>``)."""
     runs = []
-    for k in range(size.seeds):
-        for name, learning in CONDITIONS.items():
-            overlay = {
-                "sim": {"push": {"enabled": True, "steps": size.steps, "step_ticks": STEP}},
-                "sms": {"learning": learning},
-            }
-            ticks = size.trials * size.steps * STEP
-            runs.append(Condition(f"{name}_seed{seed + k}", overlay, ticks=ticks, seed=seed + k, base="push"))
+    for reading, measured in READINGS.items():
+        for k in range(size.seeds):
+            for name, learning in CONDITIONS.items():
+                overlay = {
+                    "sim": {"push": {"enabled": True, "steps": size.steps, "step_ticks": STEP}},
+                    "sms": {"learning": learning, "values": {"push": {"measured": measured}}},
+                }
+                ticks = size.trials * size.steps * STEP
+                runs.append(Condition(f"{name}_{reading}_seed{seed + k}", overlay, ticks=ticks, seed=seed + k,
+                                      base="push"))
     return runs
 
 
@@ -157,10 +166,28 @@ def welch(a: list[float], b: list[float]) -> float | None:
 
 # ----------------------------------------------------------------------------- the analysis
 def analyse(runs: list[Run], out: Path, size: Size) -> dict[str, Any]:
-    """Fig. 24, Table 3, the claims and their tests; figures, CSV and summary in `out`."""
-    by_condition: dict[str, list[PushRun]] = {name: [] for name in CONDITIONS}
-    for run in runs:
-        by_condition[run.condition.name.rsplit("_seed", 1)[0]].append(read_run(run.recording))
+    """Fig. 24, Table 3, the claims and their tests for each reading; figures, CSV and summary in `out`."""
+    summary: dict[str, Any] = {
+        "size": {"trials": size.trials, "steps": size.steps, "seeds": size.seeds, "step_ticks": STEP},
+        "readings": {},
+    }
+    for reading in READINGS:
+        by_condition: dict[str, list[PushRun]] = {name: [] for name in CONDITIONS}
+        for run in runs:
+            name, read_as = run.condition.name.rsplit("_seed", 1)[0].rsplit("_", 1)
+            if read_as == reading:
+                by_condition[name].append(read_run(run.recording))
+        summary["readings"][reading] = _reading(by_condition)
+        _plot(by_condition, summary["readings"][reading]["table3"], size, out, reading)
+        _write_csv(by_condition, size, out / f"push_{reading}.csv")
+    example_trial(runs, out)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "summary.txt").write_text(text(summary))
+    return summary
+
+
+def _reading(by_condition: dict[str, list[PushRun]]) -> dict[str, Any]:
+    """One reading's Table 3 and claims."""
     final = {n: [r.rewards and sum(r.rewards) / len(r.rewards) or 0.0 for r in rs] for n, rs in by_condition.items()}
     moved = {n: [sum(r.distances) for r in rs] for n, rs in by_condition.items()}
     table = {}
@@ -176,17 +203,7 @@ def analyse(runs: list[Run], out: Path, size: Size) -> dict[str, Any]:
             "distance_m_per_seed": [round(d, 4) for d in moved[name]],
             "dissertation_distance_m": TABLE3[name],
         }
-    summary = {
-        "size": {"trials": size.trials, "steps": size.steps, "seeds": size.seeds, "step_ticks": STEP},
-        "table3": table,
-        "claims": claims(final, moved),
-    }
-    _plot(by_condition, table, size, out)
-    _write_csv(by_condition, size, out / "push.csv")
-    example_trial(runs, out)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    (out / "summary.txt").write_text(text(summary))
-    return summary
+    return {"table3": table, "claims": claims(final, moved)}
 
 
 def claims(final: dict[str, list[float]], moved: dict[str, list[float]]) -> list[dict[str, Any]]:
@@ -221,14 +238,19 @@ def _round(value: float) -> float | None:
 
 
 def text(summary: dict[str, Any]) -> str:
-    """Table 3 and the claims beside the dissertation's, as text."""
+    """Each reading's Table 3 and claims beside the dissertation's, as text."""
+    return "\n".join(_text(summary, reading, result) for reading, result in summary["readings"].items())
+
+
+def _text(summary: dict[str, Any], reading: str, result: dict[str, Any]) -> str:
     seeds = summary["size"]["seeds"]
     lines = [
+        f"== forward movement {reading}",
         f"Table 3: the summed distance the boxes were moved over {summary['size']['trials']} trials "
         f"({seeds} seed{'s' if seeds > 1 else ''} a condition)",
         f"{'condition':14s} {'distance (m)':>22s} {'dissertation':>13s} {'pusher reward':>22s}",
     ]
-    for name, row in sorted(summary["table3"].items(), key=lambda kv: -kv[1]["distance_m"]):
+    for name, row in sorted(result["table3"].items(), key=lambda kv: -kv[1]["distance_m"]):
         ci = "" if row["distance_m_ci95"] is None else f" +- {row['distance_m_ci95']:.4f}"
         rci = "" if row["average_reward_ci95"] is None else f" +- {row['average_reward_ci95']:.4f}"
         lines.append(
@@ -236,14 +258,14 @@ def text(summary: dict[str, Any]) -> str:
             f"{row['average_reward']:>12.4f}{rci}"
         )
     lines += ["", f"{'claim':48s} {'criterion':15s} {'holds':6s} significant (Welch, p < 0.05 each)"]
-    for c in summary["claims"]:
+    for c in result["claims"]:
         weakest = max((t["p"] for t in c["tests"] if t["p"] is not None), default=None)
         sig = "n/a (one seed)" if weakest is None else f"{'yes' if c['significant'] else 'no'} (largest p {weakest})"
         lines.append(f"{c['claim']:48s} {c['criterion']:15s} {'yes' if c['holds'] else 'NO':6s} {sig}")
     return "\n".join(lines) + "\n"
 
 
-def _plot(by_condition: dict[str, list[PushRun]], table: dict[str, Any], size: Size, out: Path) -> None:
+def _plot(by_condition: dict[str, list[PushRun]], table: dict[str, Any], size: Size, out: Path, reading: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -265,10 +287,11 @@ def _plot(by_condition: dict[str, list[PushRun]], table: dict[str, Any], size: S
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel(f"completed proportion of the {total} steps")
     ax.set_ylabel("pusher's reward so far / steps so far")
-    ax.set_title("Fig. 24: the pusher's average reward (band: the seeds' range)", fontsize=9)
+    ax.set_title(f"Fig. 24 (forward movement {reading}): the pusher's average reward (band: the seeds' range)",
+                 fontsize=9)
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
-    fig.savefig(out / "fig24.png", dpi=130, bbox_inches="tight")
+    fig.savefig(out / f"fig24_{reading}.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 3.8))
@@ -280,10 +303,11 @@ def _plot(by_condition: dict[str, list[PushRun]], table: dict[str, Any], size: S
     ax.bar(x + 0.2, [TABLE3[n] for n in names], 0.4, label="dissertation (one agent)")
     ax.set_xticks(x, [LABELS[n] for n in names], fontsize=8)
     ax.set_ylabel("summed box distance (m)")
-    ax.set_title(f"Table 3: how far the boxes were moved over {size.trials} trials", fontsize=9)
+    ax.set_title(f"Table 3 (forward movement {reading}): how far the boxes were moved over {size.trials} trials",
+                 fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
-    fig.savefig(out / "table3.png", dpi=130, bbox_inches="tight")
+    fig.savefig(out / f"table3_{reading}.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
 
 

@@ -241,7 +241,7 @@ def dorsal_values(frame: dict[str, Any]) -> dict[str, float]:
     for group in ("touch", "ir", "distance", "finger", "display", "places"):  # the finger's groups: chapter 7
         for name, value in (frame.get(group) or {}).items():
             out[f"{group}_{name}"] = _number(value)
-    for name in ("bump", "stuck"):  # the push robot's switches (chapter 6)
+    for name in ("bump", "stuck", "advance"):  # the push robot's switches and its odometry (chapter 6)
         if name in frame:
             out[name] = _number(frame.get(name))
     out["beam"] = _number(frame.get("beam"))

@@ -44,7 +44,7 @@ it gives none; the core never picks a path itself.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -94,6 +94,7 @@ class SmsParams(ModuleParams):
     estimation: EstimationParams = EstimationParams()  # the estimation process (ch. 5); "none" by default
     learning: LearningParams = LearningParams()  # ch. 6's condition for networks with learning FSMs (grip, lift: none)
     priming: PrimingParams = PrimingParams()  # ch. 7's extended SMS: expectation, ready plans, tension (off by default)
+    values: dict[str, dict[str, float]] = field(default_factory=dict)  # template -> value -> its default here
 
     def check(self) -> None:
         """Reject declarations that cannot move the arm."""
@@ -185,6 +186,7 @@ class SmsCore(Core):
             self.memory.put_template(network.name, text, str(path))
         for name, (text, source, _) in self.memory.templates().items():
             self.networks[name] = parse_network(text, source, VOCABULARY)
+        self._set_values(params.values)
         for name in params.priming.expected:
             if name not in self.networks or self.networks[name].priming is None:
                 have = ", ".join(n for n, net in self.networks.items() if net.priming is not None) or "none"
@@ -199,6 +201,26 @@ class SmsCore(Core):
         self.tick = 0
 
     # ----- the step ----------------------------------------------------------------------
+    def _set_values(self, values: dict[str, dict[str, float]]) -> None:
+        """The scenario's defaults for templates' values (``[sms] values``), over the network files' own.
+
+        A value's default is what the unmodified controller uses (the specification and update may bind
+        it later); a scenario sets it where a template's behavior has readings to choose between, such
+        as what counts as chapter 6's "forward movement".
+        """
+        for template, table in values.items():
+            network = self.networks.get(template)
+            if network is None:
+                raise ValueError(f"values.{template}: no such template (have: {', '.join(self.networks) or 'none'})")
+            for name, value in table.items():
+                if name not in network.values:
+                    raise ValueError(f"values.{template}.{name}: not a value of {template} "
+                                     f"(values: {', '.join(network.values) or 'none'})")
+                if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)):
+                    raise ValueError(f"values.{template}.{name}: expected a finite number, got {value!r}")
+            self.networks[template] = replace(network, values={**network.values,
+                                                                **{k: float(v) for k, v in table.items()}})
+
     def step(self, tick: int, inputs: Inputs) -> Outputs:
         self.tick = tick
         fresh = False

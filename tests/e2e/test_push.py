@@ -42,17 +42,21 @@ def test_each_broadcast_cues_an_update_and_none_comes_without_one(push_run):
 
 
 def test_the_push_experiment_runs_at_a_reduced_size(tmp_path):
-    """`lida experiment push --quick`: every output, all six conditions, and the claims table.
+    """`lida experiment push --quick`: every output, all six conditions under both readings, and the claims.
 
     At this size (two trials of 100 steps, one seed) nothing is learned yet; what it can show is that
     the hand-coded pusher, which goes forward on every bump, earns more than the random one.
     """
     out = tmp_path / "push"
     summary = lida_experiment("push", out, "--jobs", "2", ports=40)
-    for name in ("fig24.png", "table3.png", "push.csv", "summary.json", "summary.txt"):
+    for name in ("fig24_commanded.png", "table3_commanded.png", "push_commanded.csv", "fig24_measured.png",
+                 "table3_measured.png", "push_measured.csv", "summary.json", "summary.txt"):
         assert (out / name).is_file(), name
-    table = summary["table3"]
-    assert set(table) == {"random", "handcoded", "constant_0.1", "constant_0.5", "constant_0.9", "dynamic"}
-    assert table["handcoded"]["average_reward"] > table["random"]["average_reward"]
-    assert len(summary["claims"]) == 6 and all(c["tests"] for c in summary["claims"])
+    assert set(summary["readings"]) == {"commanded", "measured"}
+    for result in summary["readings"].values():
+        table = result["table3"]
+        assert set(table) == {"random", "handcoded", "constant_0.1", "constant_0.5", "constant_0.9", "dynamic"}
+        assert len(result["claims"]) == 6 and all(c["tests"] for c in result["claims"])
+    commanded = summary["readings"]["commanded"]["table3"]
+    assert commanded["handcoded"]["average_reward"] > commanded["random"]["average_reward"]
     assert lida_experiment("push", out, "--replot") == summary

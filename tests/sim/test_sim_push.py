@@ -12,7 +12,7 @@ from services.runtime.envelope import Message
 from services.runtime.schemas import registry
 from sim.core import SimCore, SimParams
 from sim.experimenter import PushTrials
-from sim.push_world import COMMANDS, DISTANCE_SENSORS, PushWorld, StuckSensor
+from sim.push_world import COMMANDS, DISTANCE_SENSORS, AdvanceSensor, PushWorld, StuckSensor
 from sim.sensors import SensorSpec, SensorSuite
 from sim.world import WORLDS_DIR
 
@@ -134,7 +134,10 @@ def test_driving_into_a_wall_is_stuck_on_the_second_frame() -> None:
         if out:
             frames.append(out["sensors"][0])
     stuck = [f["stuck"] for f in frames]
+    advance = [f["advance"] for f in frames]
     bumped = next(i for i, f in enumerate(frames) if f["bump"])
+    assert advance[0] == 0.0 and all(a > 0.0005 for a in advance[3:bumped])  # going forward, measured
+    assert all(abs(a) < 0.001 for a in advance[bumped + 1 :])  # pressing on the wall: commanded, not moving
     # Frames 1-2 still read stuck: from rest the robot moves under 1 mm in its first 10 ms.
     assert stuck[0] == 0 and bumped > 5 and not any(stuck[3 : bumped + 1])  # moving until it reaches the wall
     assert all(stuck[bumped + 1 :])  # against the wall: stuck from the second frame on
@@ -148,6 +151,13 @@ def test_stuck_sensor_tolerances() -> None:
     assert s.read((0.0009, 0.0011, math.radians(0.4))) == 0
     assert s.read((0.0009, 0.0011, math.radians(1.0))) == 0
     assert s.read((0.0009, 0.0011, math.radians(1.0) - math.tau)) == 1  # a full turn is no turn
+
+
+def test_the_advance_is_the_displacement_along_the_last_heading() -> None:
+    s = AdvanceSensor()
+    assert s.read((0.0, 0.0, 0.0)) == 0.0
+    assert s.read((0.01, 0.002, 0.3)) == pytest.approx(0.01)  # along yaw 0: x only
+    assert s.read((0.01 - 0.005 * math.cos(0.3), 0.002 - 0.005 * math.sin(0.3), 0.3)) == pytest.approx(-0.005)
 
 
 def test_trials_put_robot_and_boxes_back() -> None:
@@ -190,7 +200,7 @@ def test_push_frames_fit_the_schemas_and_runs_are_deterministic() -> None:
             s = reg[schema]
             assert s.errors(Message(s.name, s.version, "sim", 0, 0, out[channel][0])) is None
     frame = outs[5]["sensors"][0]
-    assert set(frame) == {"distance", "bump", "stuck"}
+    assert set(frame) == {"distance", "bump", "stuck", "advance"}
     assert 0.0 < frame["distance"]["front_center_left"] < 0.15
     assert set(outs[5]["truth"][0]) == {"robot", "boxes", "trial"}
 

@@ -29,6 +29,12 @@ DETECTORS = ("near_front", "far_front", "near_left", "near_right", "bump", "stuc
 COMMANDS = ("forward", "left13", "left22", "right13", "right22")
 
 
+#: The FSMs' states (18 bits: NEAR and FAR of each of the 8 sensors, then bump and stuck): nothing in
+#: range, and an object NEAR the front-left sensor only.
+NOTHING = ",".join(["0"] * 18)
+NEAR_FRONT_LEFT = ",".join(["1"] + ["0"] * 17)
+
+
 def msg(body: dict, tick: int = 0) -> Message:
     return Message("test", 1, "test", 0, tick, body)
 
@@ -45,15 +51,15 @@ SENSORS = ("front_left", "front_center_left", "front_center_right", "front_right
            "left_front", "left_back", "right_front", "right_back")
 
 
-def dorsal_of(**bits: float) -> dict[str, float]:
-    """The dorsal stream's raw values (distances, bump, stuck) that give the network these bits."""
+def dorsal_of(advance: float = 0.0, **bits: float) -> dict[str, float]:
+    """The dorsal stream's raw values (distances, bump, stuck, advance) that give the network these bits."""
     unknown = set(bits) - set(DETECTORS)
     assert not unknown, unknown
     values = {f"distance_{s}": -1.0 for s in SENSORS}
     for bit, (sensor, distance) in PLACES.items():
         if bits.get(bit):
             values[f"distance_{sensor}"] = distance
-    return {**values, "bump": float(bits.get("bump", 0)), "stuck": float(bits.get("stuck", 0))}
+    return {**values, "bump": float(bits.get("bump", 0)), "stuck": float(bits.get("stuck", 0)), "advance": advance}
 
 
 class Driver:
@@ -93,19 +99,19 @@ def test_eq_20_on_a_hand_worked_case():
 
 def test_eq_20_in_the_sms_with_the_stored_rewards(tmp_path):
     store = SensoryMotorMemory(tmp_path / "sms.sqlite")
-    store.learn("push", "finder", "0,0,0,0", "forward", 1.0, 0.0)  # Q(x, forward) = 1 (an error of 0 is not counted)
-    store.learn("push", "finder", "1,0,0,0", "left13", 2.0, 0.0)  # E(y) = 2
-    store.learn("push", "finder", "1,0,0,0", "forward", -1.0, 0.0)
+    store.learn("push", "finder", NOTHING, "forward", 1.0, 0.0)  # Q(x, forward) = 1 (an error of 0 is not counted)
+    store.learn("push", "finder", NEAR_FRONT_LEFT, "left13", 2.0, 0.0)  # E(y) = 2
+    store.learn("push", "finder", NEAR_FRONT_LEFT, "forward", -1.0, 0.0)
     store.close()
-    driver = started(core(tmp_path, exploration=0.0))  # greedy: forward in x = 0,0,0,0
+    driver = started(core(tmp_path, exploration=0.0))  # greedy: forward in x = nothing near
     out = driver.step(broadcast=1, near_front=1)  # moved forward, an object NEAR in front now: r = +3
     (update,) = out["learning"][0]["updates"]
     assert update == {
-        "fsm": "finder", "state": "0,0,0,0", "command": "forward", "next": "1,0,0,0", "r": 3.0, "learned": True,
+        "fsm": "finder", "state": NOTHING, "command": "forward", "next": NEAR_FRONT_LEFT, "r": 3.0, "learned": True,
         "q_before": 1.0, "q_after": pytest.approx(2.9), "expected": 2.0, "beta": 0.5, "error": pytest.approx(3.8),
         "memory": {"n": 1, "s": 0, "type": 1},
     }  # fmt: skip
-    assert driver.sms.memory.rewards("push", "finder")[("0,0,0,0", "forward")] == pytest.approx(2.9)
+    assert driver.sms.memory.rewards("push", "finder")[(NOTHING, "forward")] == pytest.approx(2.9)
 
 
 def test_eq_21_22_at_its_edges():
@@ -150,9 +156,11 @@ def test_the_dynamic_beta_comes_from_the_fsms_memory_of_errors_before_the_error(
 
 
 # ----------------------------------------------------------------------------- rewards
-def rewards_of(module: str, **dorsal: float) -> dict[str, float]:
-    """The FSM's immediate reward for each command it might have had out, on `dorsal`."""
+def rewards_of(module: str, measured: bool = False, **dorsal: float) -> dict[str, float]:
+    """The FSM's immediate reward for each command it might have had out, on `dorsal` (`measured`: the
+    measured reading of forward movement)."""
     plan = MotorPlan(load_network(PUSH, VOCABULARY), chooser=lambda *_: (0, False))
+    plan.bind({"measured": 1.0 if measured else 0.0})
     plan.step(dorsal_of(**dorsal))
     return {c: plan.reward(module, Choice(module, "", c)) for c in COMMANDS}
 
@@ -173,6 +181,35 @@ def test_the_immediate_rewards_of_each_fsm(module, dorsal, forward, turning):
     rewards = rewards_of(module, **dorsal)
     assert rewards["forward"] == forward
     assert {rewards[c] for c in COMMANDS[1:]} == {turning}
+
+
+@pytest.mark.parametrize(
+    ("module", "dorsal", "still", "moving"),
+    [
+        ("finder", {"near_front": 1}, 0.0, 3.0),  # a wall NEAR in front that the robot presses on pays nothing
+        ("pusher", {"bump": 1, "near_front": 1}, 0.0, 1.0),  # pressing on a wall is no push; a box that gives is
+        ("pusher", {"near_front": 1}, 0.0, -3.0),
+        ("unwedger", {"stuck": 1}, -3.0, -3.0),  # wedged: the forward command is punished either way
+        ("unwedger", {}, 0.0, 1.0),
+    ],
+)
+def test_under_the_measured_reading_forward_movement_is_an_advance(module, dorsal, still, moving):
+    """Line 1319's "forward movement", measured: the forward command and at least 3 mm forward in the step."""
+    assert rewards_of(module, measured=True, advance=0.0, **dorsal)["forward"] == still
+    assert rewards_of(module, measured=True, advance=0.01, **dorsal)["forward"] == moving
+    assert rewards_of(module, measured=False, advance=0.0, **dorsal) == rewards_of(module, **dorsal)  # commanded
+
+
+def test_every_fsm_s_state_is_each_sensor_s_bits_with_bump_and_stuck():
+    """Line 1329, Mahadevan & Connell: NEAR and FAR of each of the 8 sensors, bump and stuck, for all three."""
+    network = load_network(PUSH, VOCABULARY)
+    for module in ("finder", "pusher", "unwedger"):
+        spec = network.modules[module].learn
+        assert spec is not None and len(spec.features) == 18, module
+    plan = MotorPlan(network, chooser=lambda *_: (0, False))
+    env = plan.step(dorsal_of(near_front=1, far_front=1, stuck=1)).env
+    key = network.modules["finder"].learn.key(env).split(",")
+    assert key[0] == "1" and key[3] == "1" and key[-1] == "1" and key.count("1") == 3  # fl near, fcl far, stuck
 
 
 # ----------------------------------------------------------------------------- the broadcast cues the update

@@ -421,7 +421,7 @@ pub fn dorsal_values(frame: &Map<String, Value>) -> Vec<(String, f64)> {
             }
         }
     }
-    for name in ["bump", "stuck"] {
+    for name in ["bump", "stuck", "advance"] {
         if let Some(value) = frame.get(name) {
             out.insert(name.into(), number(value));
         }

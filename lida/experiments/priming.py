@@ -102,6 +102,27 @@ ABLATION_TEXT = {
 }
 
 
+#: Where each part of the results comes from, printed with every summary: the display's timing, the mind's own
+#: latencies, values of Dong's agent, chosen constants, and what holds by construction.
+ORIGINS: dict[str, str] = {
+    "the display's timing": "the prime's plan is made 10 + blank ticks before the mask's (the schedule of "
+                            "sim.priming: a 10-tick prime, then the blank), which is what the blank changes",
+    "the mind's own latencies": "when the behavior starts both plans (onset after mask onset), so how long each "
+                                "plan waited and so their tensions then; in realtime the modules' lags, which "
+                                "spread Table 4's running times and Table 5's distances",
+    "Dong's agent": "the tension function (14.5 - 0.1 n a waiting tick, release 8 a tick), its force (0.02 per "
+                    "unit), the behavior's force (10), the modules' periods, thresholds and refractory periods",
+    "chosen (calibrated)": "0.15 N per unit of force; the maximal total force (8 units: 1.2 N, a top speed of "
+                           "0.6 m/s) and its rise with the wrong way (speedup 5 per m), which sets how much higher "
+                           "the inconsistent peak speed is; the finger's mass and damping; the places' 0.10 m; the "
+                           "world's 2 N ctrlrange",
+    "by construction": "consistent trials go straight (both plans pull the same way; measured anyway); the "
+                       "arrival period's linear fall to rest on the target (the world's engineering simulation, "
+                       "as in Dong's environment); everything else (onset, amplitudes, spreads, arrivals, peak "
+                       "speeds, lags, the ablations' outcomes) is measured from the simulation",
+}
+
+
 def condition(consistent: bool, blank: int, trials: int, pacing: str = "lockstep", seed: int = 0,
               rate: float = 1.0, ablation: str | None = None, rerun: int = 0) -> Condition:
     """One configuration (of the chapter's 12, or of an ablation's) as a condition of the mind.
@@ -528,7 +549,7 @@ def analyse(runs: dict[str, list[Run]], out: Path, size: Size,
     """Both pacings' tables, figures, CSV and summary in `out`; and each ablation's, in lockstep."""
     summary: dict[str, Any] = {"size": {"trials": size.trials, "control_trials": size.control_trials,
                                         "blanks": list(size.blanks), "rate": size.rate}, "pacings": {},
-                               "provenance": provenance()}
+                               "provenance": provenance(), "origins": ORIGINS}
     clean: dict[str, dict[tuple[bool, int], list[Trial]]] = {}
     for pacing, pacing_runs in runs.items():
         summary["pacings"][pacing], clean[pacing] = analyse_pacing(pacing_runs)
@@ -554,6 +575,8 @@ def text(summary: dict[str, Any]) -> str:
         p = summary["provenance"]
         lines.append(f"values of scenarios/priming.toml: {p['seed']} from the dissertation, {p['agent']} from Dong's "
                      f"agent, {p['chosen']} chosen, {p['unsaid']} unsaid (each line's comment names its source)")
+    for origin, what in summary.get("origins", {}).items():
+        lines.append(f"from {origin}: {what}")
     for pacing, result in summary["pacings"].items():
         configs = result["configurations"]
         blanks = sorted({int(n.rsplit("blank", 1)[1]) for n in configs})

@@ -562,7 +562,7 @@ class SmsCore(Core):
         """The movement's maximal total force, which its own plan sets (ch. 7): none if its template has no limit."""
         own = next((r for r in running if r.own and r.last is not None), None)
         spec = own.plan.network.priming if own is not None else None
-        if own is None or spec is None or spec.limit is None or own.last is None:
+        if own is None or own.last is None or spec is None or spec.limit is None:
             return []
         strayed = own.last.env.get(spec.limit.strayed, 0.0)
         value = spec.limit.newtons * self.params.priming.limit(strayed if math.isfinite(strayed) else 0.0)

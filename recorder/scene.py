@@ -40,6 +40,7 @@ import numpy as np
 from recorder.reader import metadata
 from services.runtime import declarations
 from sim.core import SimParams
+from sim.push_world import build_push_model
 from sim.world import ARM_JOINTS, FINGER_JOINTS, HELD_JOINTS, OBJECT_BODY, WORLDS_DIR, build_model
 
 __all__ = ["Geom", "Scene", "SceneError"]
@@ -96,6 +97,8 @@ class Scene:
         if robot == "arm":
             objects = params.objects if params is not None else None
             self.model = build_model(path, objects, params.arm if params is not None else None)
+        elif robot == "wheeled":
+            self.model = build_push_model(path, params.push.boxes if params is not None else None)
         else:
             self.model = mujoco.MjModel.from_xml_path(str(path))
         self.data = mujoco.MjData(self.model)

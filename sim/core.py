@@ -221,7 +221,7 @@ class SimCore(Core):
 
     def _init_wheeled(self, params: SimParams) -> None:
         """Chapter 6's world: the wheeled robot and the boxes at their initial configuration."""
-        self.world = PushWorld(WORLDS_DIR / params.world)
+        self.world = PushWorld(WORLDS_DIR / params.world, params.push.boxes)
         self._lift_pose = None
         self._pipeline = SensorPipeline(params.sensors, self.rng, PUSH_GROUPS)
         self._stuck = StuckSensor()

@@ -147,6 +147,32 @@ class LiftTrials:
         return self.first + sum(self.stop_after(i) + self.tail for i in range(k))
 
 
+#: Where a declared box may stand in push.xml's arena: inside the walls (inner faces at +-0.6 m, a box's
+#: half-side 0.04 m), apart from each other (centres 0.12 m apart: they never start touching) and clear
+#: of the robot's start (-0.45, 0), by its radius, a box's half-diagonal and 1 cm.
+ARENA_HALF = 0.6 - 0.04
+BOX_SPACING = 0.12
+ROBOT_START = (-0.45, 0.0)
+ROBOT_CLEARANCE = 0.045 + 0.0566 + 0.01
+
+
+def _check_boxes(boxes: object) -> None:
+    """A layout of boxes that fits the arena, naming the box that does not."""
+    if not isinstance(boxes, list) or not boxes:
+        raise ValueError(f"boxes: expected a list of [x, y] centres (m), got {boxes!r}")
+    for k, box in enumerate(boxes):
+        if not (isinstance(box, list) and len(box) == 2 and all(isinstance(v, int | float) and math.isfinite(v)
+                                                                for v in box)):
+            raise ValueError(f"boxes[{k}]: expected [x, y] (m), got {box!r}")
+        if max(abs(box[0]), abs(box[1])) > ARENA_HALF:
+            raise ValueError(f"boxes[{k}]: {box} is not inside the arena (|x|, |y| <= {ARENA_HALF} m)")
+        if math.dist(box, ROBOT_START) < ROBOT_CLEARANCE:
+            raise ValueError(f"boxes[{k}]: {box} is on the robot's start {list(ROBOT_START)}")
+        for j in range(k):
+            if math.dist(box, boxes[j]) < BOX_SPACING:
+                raise ValueError(f"boxes[{k}]: {box} is within {BOX_SPACING} m of boxes[{j}] {boxes[j]}")
+
+
 def _is_int(value: object) -> bool:
     """An integer that is not a bool (a declaration's true is no tick count)."""
     return isinstance(value, int) and not isinstance(value, bool)
@@ -205,6 +231,7 @@ class PushTrials:
     enabled: bool = False  # true: the experimenter restarts the push world every steps x step_ticks ticks
     steps: int = 500  # agent steps per trial
     step_ticks: int = 50  # ticks per agent step
+    boxes: list[list[float]] | None = None  # the arena's boxes, centres [x, y] (m); none: the world file's three
 
     def check(self) -> None:
         """Reject schedules that would not run, naming the field."""
@@ -214,6 +241,8 @@ class PushTrials:
             value = getattr(self, name)
             if not (_is_int(value) and value >= 1):
                 raise ValueError(f"{name}: expected an integer >= 1, got {value!r}")
+        if self.boxes is not None:
+            _check_boxes(self.boxes)
 
     @property
     def ticks(self) -> int:

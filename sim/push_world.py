@@ -123,6 +123,29 @@ class AdvanceSensor:
         return (pose[0] - last[0]) * math.cos(last[2]) + (pose[1] - last[1]) * math.sin(last[2])
 
 
+def build_push_model(mjcf_path: str | Path, boxes: list[list[float]] | None = None) -> mujoco.MjModel:
+    """The push world's model; with ``boxes`` its arena holds these boxes instead of the file's.
+
+    Each box of ``boxes`` (its centre [x, y], m) is a body ``box_<k>`` with a free joint and one
+    geom of the file's ``box`` class, resting on the floor; the experimenter's layout, so a
+    scenario declares an arena without a world file of its own. Edits go through MjSpec.
+    """
+    if boxes is None:
+        return mujoco.MjModel.from_xml_path(str(mjcf_path))
+    spec = mujoco.MjSpec.from_file(str(mjcf_path))
+    for body in [b for b in spec.worldbody.bodies if b.name.startswith(BOX_PREFIX)]:
+        spec.delete(body)
+    box = spec.find_default("box")
+    if box is None:
+        raise KeyError(f"{Path(mjcf_path).name}: no default class 'box' for the declared boxes")
+    half = float(box.geom.size[2])
+    for k, (x, y) in enumerate(boxes):
+        body = spec.worldbody.add_body(name=f"{BOX_PREFIX}{k}", pos=[float(x), float(y), half])
+        body.add_freejoint(name=f"{BOX_PREFIX}{k}")
+        body.add_geom(box, name=f"{BOX_PREFIX}{k}")
+    return spec.compile()
+
+
 class PushWorld(MjWorld):
     """One MuJoCo world with the wheeled robot and the boxes, driven by named wheel speeds.
 
@@ -130,10 +153,11 @@ class PushWorld(MjWorld):
     model, same reset, same commands -> same states.
     """
 
-    def __init__(self, mjcf_path: str | Path) -> None:
-        """Build the model and put everything at its initial configuration."""
+    def __init__(self, mjcf_path: str | Path, boxes: list[list[float]] | None = None) -> None:
+        """Build the model (with ``boxes``, that layout of boxes: ``build_push_model``) and put everything at
+        its initial configuration."""
         self.path = Path(mjcf_path)
-        m = self.model = mujoco.MjModel.from_xml_path(str(self.path))
+        m = self.model = build_push_model(self.path, boxes)
         self.data = mujoco.MjData(m)
         self.motors: tuple[str, ...] = tuple(m.actuator(i).name for i in range(m.nu))
         if set(self.motors) != set(WHEELS):

@@ -12,6 +12,8 @@ import pytest
 from recorder.scene import Geom, Scene, SceneError
 from recorder.writer import RecordingWriter
 from services.runtime import declarations
+from sim.core import SimParams
+from sim.experimenter import PushTrials
 from sim.finger_world import FingerWorld
 from sim.push_world import PushWorld
 from sim.world import WORLDS_DIR, GripWorld, ObjectOverrides
@@ -128,6 +130,17 @@ def test_the_push_world_poses_robot_and_boxes() -> None:
     for body, xy in zip([b for b in range(scene.model.nbody) if scene.model.body(b).name.startswith("box")],
                         truth["boxes"], strict=True):
         assert np.allclose(scene.data.xpos[body][:2], xy, atol=MM)
+
+
+def test_a_declared_layout_of_boxes_is_the_scenes_too() -> None:
+    layout = [[0.0, 0.3], [0.2, -0.1], [0.3, 0.3], [-0.1, -0.4]]
+    params = SimParams(robot="wheeled", world="push.xml", push=PushTrials(enabled=True, boxes=layout))
+    world = PushWorld(WORLDS_DIR / "push.xml", layout)
+    scene = Scene("push.xml", "wheeled", params)
+    scene.pose(world.truth())
+    boxes = [b for b in range(scene.model.nbody) if scene.model.body(b).name.startswith("box")]
+    assert len(boxes) == 4
+    assert np.allclose([scene.data.xpos[b][:2] for b in boxes], layout, atol=MM)
 
 
 def test_the_finger_world_poses_the_finger() -> None:

@@ -226,3 +226,32 @@ def test_unknown_motor_is_dropped_and_recorded() -> None:
     core = SimCore(PUSH, seed=0)
     core.step(0, {"motor": [SimpleNamespace(body={"commands": [{"motor": "joint1", "value": 0.1}]})]})
     assert len(core.rejected) == 1 and "joint1" in core.rejected[0]
+
+
+# ---------------------------------------------------------------- declared layouts of boxes
+def test_a_declared_layout_replaces_the_world_files_boxes() -> None:
+    layout = [[0.0, 0.3], [0.2, -0.1]]
+    params = SimParams(robot="wheeled", world="push.xml", push=PushTrials(enabled=True, steps=2, boxes=layout))
+    core = SimCore(params, seed=0)
+    flat = [v for box in layout for v in box]
+    assert [v for box in core.world.truth()["boxes"] for v in box] == pytest.approx(flat)
+    core.world.place_box(1, 0.4, 0.4)
+    core.world.restart()  # the experimenter puts them back where the layout says
+    assert [v for box in core.world.truth()["boxes"] for v in box] == pytest.approx(flat)
+    heights = [float(core.world.data.xpos[b][2]) for b in core.world._boxes]
+    assert heights == pytest.approx([0.04, 0.04], abs=1e-6)  # resting on the floor
+
+
+@pytest.mark.parametrize(
+    ("boxes", "message"),
+    [
+        ([], "boxes: expected a list"),
+        ([[0.0, 0.7]], r"boxes\[0\]: \[0.0, 0.7\] is not inside the arena"),
+        ([[0.0, 0.0], [0.05, 0.05]], r"boxes\[1\]: .* is within 0.12 m of boxes\[0\]"),
+        ([[-0.40, 0.0]], r"boxes\[0\]: .* is on the robot's start"),
+        ([[0.1]], r"boxes\[0\]: expected \[x, y\]"),
+    ],
+)
+def test_a_layout_that_does_not_fit_is_refused_naming_the_box(boxes, message) -> None:
+    with pytest.raises(ValueError, match=message):
+        PushTrials(enabled=True, boxes=boxes).check()

@@ -132,8 +132,8 @@ def _experiment(args: argparse.Namespace) -> int:
     out = Path(args.out or f"out/{args.name}{'-quick' if args.quick else ''}")
     if args.name != "lift" and (args.blocks is not None or args.repetitions is not None):
         raise SystemExit("lida experiment: --blocks and --repetitions are the lift experiment's")
-    if args.name != "push" and args.seeds is not None:
-        raise SystemExit("lida experiment: --seeds is the push experiment's")
+    if args.name != "push" and (args.seeds is not None or args.layout):
+        raise SystemExit("lida experiment: --seeds and --layout are the push experiment's")
     given = [f"--{k.replace('_', '-')}" for k in ("trials", "control_trials", "rate", "pacing", "no_ablations")
              if getattr(args, k)]
     if args.name != "priming" and given:
@@ -145,7 +145,7 @@ def _experiment(args: argparse.Namespace) -> int:
     if args.name == "lift":
         return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions)
     if args.name == "push":
-        return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs)
+        return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs, args.layout)
     return grip.main(out, args.quick, args.seed, args.port, args.replot)
 
 
@@ -262,7 +262,12 @@ def parser() -> argparse.ArgumentParser:
     experiment.add_argument(
         "--repetitions", type=_positive, help="lift: Fig. 20's sequences per switching rate (default 25; --quick 2)"
     )
-    experiment.add_argument("--seeds", type=_positive, help="push: agents per condition (default 3; --quick 1)")
+    experiment.add_argument("--seeds", type=_positive, help="push: agents per condition (default 10; --quick 1)")
+    experiment.add_argument(
+        "--layout", action="append",
+        help="push: run this layout of the arena only (repeatable; default all: fig23, dense, central, walls, ahead; "
+             "--quick fig23)",
+    )
     experiment.add_argument("--jobs", type=_positive, default=1, help="push: minds run at once (2 suit two cores)")
     experiment.add_argument(
         "--trials", type=_positive, help="priming: realtime trials per configuration (default 1000; --quick 4)"

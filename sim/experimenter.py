@@ -150,7 +150,7 @@ class LiftTrials:
 #: Where a declared box may stand in push.xml's arena: inside the walls (inner faces at +-0.6 m, a box's
 #: half-side 0.04 m), apart from each other (centres 0.12 m apart: they never start touching) and clear
 #: of the robot's start (-0.45, 0), by its radius, a box's half-diagonal and 1 cm.
-ARENA_HALF = 0.6 - 0.04
+ARENA_HALF = 0.56  # 0.6 - 0.04
 BOX_SPACING = 0.12
 ROBOT_START = (-0.45, 0.0)
 ROBOT_CLEARANCE = 0.045 + 0.0566 + 0.01

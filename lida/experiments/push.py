@@ -18,8 +18,10 @@ chapter's three claims, so the summary says which orderings hold and which are n
 
 The rewards are about "forward movement" (line 1319), which has two readings: the forward command went
 out (commanded), or the robot also went forward (measured: at least ``min_advance`` in the step, so that
-pressing on a wall earns nothing). Every condition runs under both (``READINGS``), and each reading has
-its own Table 3, Fig. 24 and claims.
+pressing on a wall earns nothing). Every condition runs under both (``READINGS``), and in each of the
+arena's layouts (``LAYOUTS``, each a scenario declared before any run of it); each layout and reading has
+its own Table 3, Fig. 24 and claims, and its random agent's box distance beside the chapter's 0.2338 m
+(how often a wandering robot meets a box there: the density check).
 """
 
 from __future__ import annotations
@@ -70,6 +72,10 @@ TABLE3 = {
 LEARNING = ("constant_0.1", "constant_0.5", "constant_0.9", "dynamic")
 #: The readings of "forward movement" and the push template's value that selects each (networks/push.toml).
 READINGS: dict[str, float] = {"commanded": 0.0, "measured": 1.0}
+#: The arena's layouts and the scenario that declares each (scenarios/): the chapter's Fig. 23 as we read it, and
+#: four others, declared together before any of them was run.
+LAYOUTS: dict[str, str] = {"fig23": "push", "dense": "push_dense", "central": "push_central", "walls": "push_walls",
+                           "ahead": "push_ahead"}
 
 
 @dataclass(frozen=True)
@@ -80,26 +86,37 @@ class Size:
     steps: int  # per trial
     seeds: int  # agents per condition
     sample: int = 50  # steps between Fig. 24's samples
+    layouts: tuple[str, ...] = tuple(LAYOUTS)  # which of the arena's layouts
 
 
-FULL = Size(trials=10, steps=500, seeds=3)
-QUICK = Size(trials=2, steps=100, seeds=1, sample=10)
+FULL = Size(trials=10, steps=500, seeds=10)
+QUICK = Size(trials=2, steps=100, seeds=1, sample=10, layouts=("fig23",))
 
 
 def conditions(size: Size, seed: int = 0) -> list[Condition]:
-    """Every run: each condition under each reading with each seed (named ``<condition>_<reading>_seed<k>``)."""
+    """Every run: each condition in each layout under each reading with each seed
+    (named ``<condition>_<reading>_<layout>_seed<k>``)."""
     runs = []
-    for reading, measured in READINGS.items():
-        for k in range(size.seeds):
-            for name, learning in CONDITIONS.items():
-                overlay = {
-                    "sim": {"push": {"enabled": True, "steps": size.steps, "step_ticks": STEP}},
-                    "sms": {"learning": learning, "values": {"push": {"measured": measured}}},
-                }
-                ticks = size.trials * size.steps * STEP
-                runs.append(Condition(f"{name}_{reading}_seed{seed + k}", overlay, ticks=ticks, seed=seed + k,
-                                      base="push"))
+    for layout in size.layouts:
+        for reading, measured in READINGS.items():
+            for k in range(size.seeds):
+                for name, learning in CONDITIONS.items():
+                    overlay = {
+                        "sim": {"push": {"enabled": True, "steps": size.steps, "step_ticks": STEP}},
+                        "sms": {"learning": learning, "values": {"push": {"measured": measured}}},
+                    }
+                    ticks = size.trials * size.steps * STEP
+                    runs.append(Condition(f"{name}_{reading}_{layout}_seed{seed + k}", overlay, ticks=ticks,
+                                          seed=seed + k, base=LAYOUTS[layout]))
     return runs
+
+
+def _parts(run: Run) -> tuple[str, str, str]:
+    """A run's condition, reading and layout, from its name."""
+    head = run.condition.name.rsplit("_seed", 1)[0]
+    rest, layout = head.rsplit("_", 1)
+    name, reading = rest.rsplit("_", 1)
+    return name, reading, layout
 
 
 # ----------------------------------------------------------------------------- reading a run
@@ -168,18 +185,22 @@ def welch(a: list[float], b: list[float]) -> float | None:
 def analyse(runs: list[Run], out: Path, size: Size) -> dict[str, Any]:
     """Fig. 24, Table 3, the claims and their tests for each reading; figures, CSV and summary in `out`."""
     summary: dict[str, Any] = {
-        "size": {"trials": size.trials, "steps": size.steps, "seeds": size.seeds, "step_ticks": STEP},
-        "readings": {},
+        "size": {"trials": size.trials, "steps": size.steps, "seeds": size.seeds, "step_ticks": STEP,
+                 "layouts": list(size.layouts)},
+        "layouts": {},
     }
-    for reading in READINGS:
-        by_condition: dict[str, list[PushRun]] = {name: [] for name in CONDITIONS}
-        for run in runs:
-            name, read_as = run.condition.name.rsplit("_seed", 1)[0].rsplit("_", 1)
-            if read_as == reading:
-                by_condition[name].append(read_run(run.recording))
-        summary["readings"][reading] = _reading(by_condition)
-        _plot(by_condition, summary["readings"][reading]["table3"], size, out, reading)
-        _write_csv(by_condition, size, out / f"push_{reading}.csv")
+    for layout in size.layouts:
+        summary["layouts"][layout] = {"scenario": LAYOUTS[layout], "readings": {}}
+        for reading in READINGS:
+            by_condition: dict[str, list[PushRun]] = {name: [] for name in CONDITIONS}
+            for run in runs:
+                name, read_as, where = _parts(run)
+                if (read_as, where) == (reading, layout):
+                    by_condition[name].append(read_run(run.recording))
+            result = summary["layouts"][layout]["readings"][reading] = _reading(by_condition)
+            tag = f"{layout}_{reading}"
+            _plot(by_condition, result["table3"], size, out, tag)
+            _write_csv(by_condition, size, out / f"push_{tag}.csv")
     example_trial(runs, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "summary.txt").write_text(text(summary))
@@ -238,14 +259,17 @@ def _round(value: float) -> float | None:
 
 
 def text(summary: dict[str, Any]) -> str:
-    """Each reading's Table 3 and claims beside the dissertation's, as text."""
-    return "\n".join(_text(summary, reading, result) for reading, result in summary["readings"].items())
+    """Each layout's and reading's Table 3 and claims beside the dissertation's, as text."""
+    return "\n".join(_text(summary, f"layout {layout} ({entry['scenario']}), forward movement {reading}", result)
+                     for layout, entry in summary["layouts"].items() for reading, result in entry["readings"].items())
 
 
-def _text(summary: dict[str, Any], reading: str, result: dict[str, Any]) -> str:
+def _text(summary: dict[str, Any], title: str, result: dict[str, Any]) -> str:
     seeds = summary["size"]["seeds"]
+    random = result["table3"]["random"]
     lines = [
-        f"== forward movement {reading}",
+        f"== {title}",
+        f"density check: the random agent moved the boxes {random['distance_m']:.4f} m (the chapter's 0.2338)",
         f"Table 3: the summed distance the boxes were moved over {summary['size']['trials']} trials "
         f"({seeds} seed{'s' if seeds > 1 else ''} a condition)",
         f"{'condition':14s} {'distance (m)':>22s} {'dissertation':>13s} {'pusher reward':>22s}",
@@ -265,7 +289,8 @@ def _text(summary: dict[str, Any], reading: str, result: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _plot(by_condition: dict[str, list[PushRun]], table: dict[str, Any], size: Size, out: Path, reading: str) -> None:
+def _plot(by_condition: dict[str, list[PushRun]], table: dict[str, Any], size: Size, out: Path, tag: str) -> None:
+    """``fig24_<tag>.png`` and ``table3_<tag>.png`` for one layout and reading (tag ``<layout>_<reading>``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -287,11 +312,10 @@ def _plot(by_condition: dict[str, list[PushRun]], table: dict[str, Any], size: S
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel(f"completed proportion of the {total} steps")
     ax.set_ylabel("pusher's reward so far / steps so far")
-    ax.set_title(f"Fig. 24 (forward movement {reading}): the pusher's average reward (band: the seeds' range)",
-                 fontsize=9)
+    ax.set_title(f"Fig. 24 ({tag}): the pusher's average reward (band: the seeds' range)", fontsize=9)
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
-    fig.savefig(out / f"fig24_{reading}.png", dpi=130, bbox_inches="tight")
+    fig.savefig(out / f"fig24_{tag}.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 3.8))
@@ -303,11 +327,10 @@ def _plot(by_condition: dict[str, list[PushRun]], table: dict[str, Any], size: S
     ax.bar(x + 0.2, [TABLE3[n] for n in names], 0.4, label="dissertation (one agent)")
     ax.set_xticks(x, [LABELS[n] for n in names], fontsize=8)
     ax.set_ylabel("summed box distance (m)")
-    ax.set_title(f"Table 3 (forward movement {reading}): how far the boxes were moved over {size.trials} trials",
-                 fontsize=9)
+    ax.set_title(f"Table 3 ({tag}): how far the boxes were moved over {size.trials} trials", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
-    fig.savefig(out / f"table3_{reading}.png", dpi=130, bbox_inches="tight")
+    fig.savefig(out / f"table3_{tag}.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -331,12 +354,20 @@ def main(
     replot: bool = False,
     seeds: int | None = None,
     jobs: int = 1,
+    layouts: list[str] | None = None,
 ) -> int:
     """Run the push experiment (or, with replot, reuse its recordings) and write its outputs into `out`."""
     size = QUICK if quick else FULL
     if seeds is not None:
         size = replace(size, seeds=seeds)
+    if layouts:
+        unknown = [name for name in layouts if name not in LAYOUTS]
+        if unknown:
+            raise SystemExit(f"lida experiment push: unknown layout {unknown[0]!r}; layouts: {', '.join(LAYOUTS)}")
+        size = replace(size, layouts=tuple(layouts))
     todo = conditions(size, seed)
+    print(f"{len(todo)} runs: {len(size.layouts)} layouts x {len(READINGS)} readings x {len(CONDITIONS)} conditions "
+          f"x {size.seeds} seeds, {size.trials} trials of {size.steps} steps each", flush=True)
     runs = runs_for(todo, out, port, replot, jobs)
     summary = analyse(runs, out, size)
     print(text(summary))

@@ -49,14 +49,17 @@ def test_the_push_experiment_runs_at_a_reduced_size(tmp_path):
     """
     out = tmp_path / "push"
     summary = lida_experiment("push", out, "--jobs", "2", ports=40)
-    for name in ("fig24_commanded.png", "table3_commanded.png", "push_commanded.csv", "fig24_measured.png",
-                 "table3_measured.png", "push_measured.csv", "summary.json", "summary.txt"):
+    for name in ("fig24_fig23_commanded.png", "table3_fig23_commanded.png", "push_fig23_commanded.csv",
+                 "fig24_fig23_measured.png", "table3_fig23_measured.png", "push_fig23_measured.csv", "summary.json",
+                 "summary.txt"):
         assert (out / name).is_file(), name
-    assert set(summary["readings"]) == {"commanded", "measured"}
-    for result in summary["readings"].values():
+    assert set(summary["layouts"]) == {"fig23"}  # the quick size runs the chapter's layout only
+    readings = summary["layouts"]["fig23"]["readings"]
+    assert set(readings) == {"commanded", "measured"}
+    for result in readings.values():
         table = result["table3"]
         assert set(table) == {"random", "handcoded", "constant_0.1", "constant_0.5", "constant_0.9", "dynamic"}
         assert len(result["claims"]) == 6 and all(c["tests"] for c in result["claims"])
-    commanded = summary["readings"]["commanded"]["table3"]
+    commanded = readings["commanded"]["table3"]
     assert commanded["handcoded"]["average_reward"] > commanded["random"]["average_reward"]
     assert lida_experiment("push", out, "--replot") == summary

@@ -14,13 +14,14 @@ def test_the_average_reward_is_the_rewards_so_far_over_the_steps_so_far():
 
 def test_every_condition_runs_with_every_seed_for_the_whole_protocol():
     runs = push.conditions(push.Size(trials=10, steps=500, seeds=2), seed=3)
-    assert len(runs) == 24 and {r.ticks for r in runs} == {10 * 500 * push.STEP}  # both readings
-    assert [r.seed for r in runs[:6]] == [3] * 6 and runs[6].name == "random_commanded_seed4"
-    dynamic = next(r for r in runs if r.name == "dynamic_commanded_seed3")
+    assert len(runs) == 5 * 2 * 6 * 2 and {r.ticks for r in runs} == {10 * 500 * push.STEP}  # layouts, readings
+    assert [r.seed for r in runs[:6]] == [3] * 6 and runs[6].name == "random_commanded_fig23_seed4"
+    dynamic = next(r for r in runs if r.name == "dynamic_commanded_fig23_seed3")
     assert dynamic.overlay["sms"]["learning"] == {"mode": "learned", "beta": "dynamic"}
-    assert dynamic.overlay["sms"]["values"] == {"push": {"measured": 0.0}}
-    measured = next(r for r in runs if r.name == "dynamic_measured_seed3")
+    assert dynamic.overlay["sms"]["values"] == {"push": {"measured": 0.0}} and dynamic.base == "push"
+    measured = next(r for r in runs if r.name == "dynamic_measured_walls_seed3")
     assert measured.overlay["sms"]["values"] == {"push": {"measured": 1.0}} and measured.seed == 3
+    assert measured.base == "push_walls" and {r.base for r in runs} == set(push.LAYOUTS.values())
     assert dynamic.overlay["sim"]["push"] == {"enabled": True, "steps": 500, "step_ticks": 50}
 
 
@@ -42,20 +43,22 @@ def test_a_claim_holds_only_if_every_comparison_does():
 
 def test_each_reading_gets_its_own_table_figures_and_claims(tmp_path, monkeypatch):
     """Runs of both readings are told apart by name; the measured reading's boxes are its own."""
-    size = push.Size(trials=2, steps=20, seeds=2, sample=5)
+    size = push.Size(trials=2, steps=20, seeds=2, sample=5, layouts=("fig23", "dense"))
     runs = [push.Run(c, tmp_path / f"{c.name}.mcap", 1.0, 0) for c in push.conditions(size)]
-    moved = {"commanded": 0.5, "measured": 0.1}
+    moved = {("commanded", "fig23"): 0.5, ("measured", "fig23"): 0.1, ("commanded", "dense"): 0.7,
+             ("measured", "dense"): 0.3}
 
     def fake(recording):
-        reading = recording.stem.rsplit("_seed", 1)[0].rsplit("_", 1)[1]
-        return push.PushRun([1.0, -3.0] * 20, [moved[reading], moved[reading]])
+        _, reading, layout = recording.stem.rsplit("_seed", 1)[0].rsplit("_", 2)
+        return push.PushRun([1.0, -3.0] * 20, [moved[(reading, layout)]] * 2)
 
     monkeypatch.setattr(push, "read_run", fake)
     summary = push.analyse(runs, tmp_path, size)
-    for reading, distance in moved.items():
-        table = summary["readings"][reading]["table3"]
+    for (reading, layout), distance in moved.items():
+        table = summary["layouts"][layout]["readings"][reading]["table3"]
         assert table["dynamic"]["distance_m"] == pytest.approx(2 * distance) and table["dynamic"]["seeds"] == 2
-        for name in (f"fig24_{reading}.png", f"table3_{reading}.png", f"push_{reading}.csv"):
+        for name in (f"fig24_{layout}_{reading}.png", f"table3_{layout}_{reading}.png", f"push_{layout}_{reading}.csv"):
             assert (tmp_path / name).is_file(), name
     text = (tmp_path / "summary.txt").read_text()
-    assert "forward movement commanded" in text and "forward movement measured" in text
+    assert "layout dense (push_dense), forward movement measured" in text
+    assert "density check: the random agent moved the boxes 1.4000 m" in text

@@ -33,6 +33,8 @@ import numpy as np
 
 from recorder.reader import in_tick_order
 
+from .provenance import SCENARIOS, provenance
+from .provenance import line as provenance_line
 from .runner import Condition, Run, runs_for
 from .trial import example_trial
 
@@ -348,13 +350,15 @@ def statements(f19: dict[str, Any], f20: dict[str, Any]) -> list[dict[str, Any]]
         errors = [f20[k]["mean_abs_error_mm"] for k in rates]
         ordered = all(a <= b for a, b in zip(errors, errors[1:], strict=False))
         text = ", ".join(f"{int(k[4:])} %: {e} mm" for k, e in zip(rates, errors, strict=True))
-        rows.append(_row("Fig. 20", "the lower the switching rate, the smaller the error", text, ordered))
+        rows.append(_row("Fig. 20", "the lower the switching rate, the smaller the error",
+                         f"{text} (measured; the order of the curves is the filter's once eta is ordered)", ordered))
         low, high = f20[rates[0]]["eta_mean"], f20[rates[-1]]["eta_mean"]
         rows.append(
             _row(
                 "Fig. 20",
                 "eta near 1.5 at 10 % switching and near 0.5 at 90 %",
-                f"eta {low} at {int(rates[0][4:])} %, {high} at {int(rates[-1][4:])} %",
+                f"eta {low} at {int(rates[0][4:])} %, {high} at {int(rates[-1][4:])} % (by construction: Eq. 17-18 "
+                f"on the errors' signs, which the physics gives)",
                 low is not None and high is not None and low > 1.25 and high < 0.75,
             )
         )
@@ -377,6 +381,8 @@ def _row(figure: str, chapter: str, ours: str, holds: bool) -> dict[str, Any]:
 def table(summary: dict[str, Any]) -> str:
     """The chapter's statements beside ours, as text."""
     lines = [f"{'figure':8s} {'holds':5s}  {'the chapter says':62s} this run", "-" * 130]
+    if "provenance" in summary:
+        lines.insert(0, provenance_line("lift", summary["provenance"]))
     for r in summary["statements"]:
         lines.append(f"{r['figure']:8s} {'yes' if r['holds'] else 'NO':5s}  {r['chapter']:62s} {r['ours']}")
     return "\n".join(lines) + "\n"
@@ -456,7 +462,8 @@ def analyse(runs: list[Run], out: Path) -> dict[str, Any]:
     """Figures, CSV and summary from the recordings."""
     f19 = fig19([r for r in runs if r.condition.name.startswith("fig19")])
     f20 = fig20([r for r in runs if r.condition.name.startswith("fig20")])
-    summary = {"unit_ticks": UNIT, "fig19": f19, "fig20": f20, "statements": statements(f19, f20)}
+    summary = {"unit_ticks": UNIT, "fig19": f19, "fig20": f20, "statements": statements(f19, f20),
+               "provenance": provenance(SCENARIOS / "lift.toml")}
     _plot(f19, f20, out)
     _write_csv(runs, out / "lifts.csv")
     example_trial([r for r in runs if r.condition.name.startswith("fig19")] or runs, out)

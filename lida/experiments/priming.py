@@ -27,7 +27,6 @@ import csv
 import functools
 import json
 import math
-import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -41,6 +40,8 @@ from services.runtime.declarations import overlay, read
 from services.runtime.inprocess import InProcessMind
 from services.runtime.wiring import wiring
 
+from .provenance import line as provenance_line
+from .provenance import provenance
 from .runner import Condition, Run, runs_for, write_variant
 from .trial import example_trial
 
@@ -526,30 +527,12 @@ def predictions(name: str, ablated: dict[str, Any], control: dict[str, Any]) -> 
     ]
 
 
-def provenance(path: Path = SCENARIO) -> dict[str, int]:
-    """How many of the scenario's values come from the dissertation, from Dong's agent, or are chosen.
-
-    Read from the comments of its lines that give numbers: "# seed ..." (a line of the dissertation),
-    "# agent: ..." (the author's priming agent), "# chosen ..." (ours); such a line with none of them is
-    "unsaid". A line that gives several numbers counts once.
-    """
-    counts = {"seed": 0, "agent": 0, "chosen": 0, "unsaid": 0}
-    for line in path.read_text().splitlines():
-        code, _, comment = line.partition("#")
-        value = re.sub(r'"[^"]*"', "", code.split("=", 1)[1]) if "=" in code else ""  # numbers, not names
-        if not any(ch.isdigit() for ch in value):
-            continue
-        tag = comment.strip().split(":")[0].split(" ")[0].lower()
-        counts[tag if tag in counts else "unsaid"] += 1
-    return counts
-
-
 def analyse(runs: dict[str, list[Run]], out: Path, size: Size,
             ablated: dict[str, list[Run]] | None = None) -> dict[str, Any]:
     """Both pacings' tables, figures, CSV and summary in `out`; and each ablation's, in lockstep."""
     summary: dict[str, Any] = {"size": {"trials": size.trials, "control_trials": size.control_trials,
                                         "blanks": list(size.blanks), "rate": size.rate}, "pacings": {},
-                               "provenance": provenance(), "origins": ORIGINS}
+                               "provenance": provenance(SCENARIO), "origins": ORIGINS}
     clean: dict[str, dict[tuple[bool, int], list[Trial]]] = {}
     for pacing, pacing_runs in runs.items():
         summary["pacings"][pacing], clean[pacing] = analyse_pacing(pacing_runs)
@@ -572,9 +555,7 @@ def text(summary: dict[str, Any]) -> str:
     """Table 4, Table 5, the trend, timing and claims beside the dissertation's, as text."""
     lines: list[str] = []
     if "provenance" in summary:
-        p = summary["provenance"]
-        lines.append(f"values of scenarios/priming.toml: {p['seed']} from the dissertation, {p['agent']} from Dong's "
-                     f"agent, {p['chosen']} chosen, {p['unsaid']} unsaid (each line's comment names its source)")
+        lines.append(provenance_line("priming", summary["provenance"]))
     for origin, what in summary.get("origins", {}).items():
         lines.append(f"from {origin}: {what}")
     for pacing, result in summary["pacings"].items():

@@ -39,6 +39,8 @@ from scipy import stats
 
 from recorder.reader import in_tick_order
 
+from .provenance import SCENARIOS, provenance
+from .provenance import line as provenance_line
 from .runner import Condition, Run, runs_for
 from .trial import example_trial
 
@@ -188,6 +190,7 @@ def analyse(runs: list[Run], out: Path, size: Size) -> dict[str, Any]:
         "size": {"trials": size.trials, "steps": size.steps, "seeds": size.seeds, "step_ticks": STEP,
                  "layouts": list(size.layouts)},
         "layouts": {},
+        "provenance": {name: provenance(SCENARIOS / f"{LAYOUTS[name]}.toml") for name in size.layouts},
     }
     for layout in size.layouts:
         summary["layouts"][layout] = {"scenario": LAYOUTS[layout], "readings": {}}
@@ -260,8 +263,10 @@ def _round(value: float) -> float | None:
 
 def text(summary: dict[str, Any]) -> str:
     """Each layout's and reading's Table 3 and claims beside the dissertation's, as text."""
-    return "\n".join(_text(summary, f"layout {layout} ({entry['scenario']}), forward movement {reading}", result)
-                     for layout, entry in summary["layouts"].items() for reading, result in entry["readings"].items())
+    sources = [provenance_line(LAYOUTS[name], counts) for name, counts in summary.get("provenance", {}).items()]
+    tables = [_text(summary, f"layout {layout} ({entry['scenario']}), forward movement {reading}", result)
+              for layout, entry in summary["layouts"].items() for reading, result in entry["readings"].items()]
+    return "\n".join(sources + [""] * bool(sources)) + "\n".join(tables)
 
 
 def _text(summary: dict[str, Any], title: str, result: dict[str, Any]) -> str:

@@ -25,6 +25,7 @@ import functools
 import json
 import math
 from collections import defaultdict
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -169,6 +170,72 @@ def mean_band(values: list[float]) -> tuple[float, float, int]:
     return mean, half, n
 
 
+# ----------------------------------------------------------------------------- the stop's way through the mind
+#: The stages of the conscious stop path (line 1213), in order: where the stop is first seen in each module's
+#: output after the experimenter shows it. Each stage's latency is the ticks from the stage before.
+STOP_STAGES = ("shown", "sensory_memory", "perception", "workspace", "global_workspace", "procedural", "sms")
+
+
+def _has_stop(module: str, channel: str, body: dict[str, Any]) -> bool:
+    """Whether this message is the stop reaching `module` (its own output)."""
+    if (module, channel) == ("sensory_memory", "features"):
+        return float((body.get("features") or {}).get("stop", 0.0)) > 0.0
+    if (module, channel) in (("perception", "percept"), ("workspace", "situation")):
+        return any(n.get("id") == "stop" for n in body.get("nodes", []))
+    if (module, channel) == ("global_workspace", "broadcast"):
+        return any(n.get("id") == "stop" for n in (body.get("coalition") or {}).get("nodes", []))
+    if (module, channel) == ("procedural", "behavior"):
+        return body.get("action") == "stop"
+    if (module, channel) == ("sms", "motor"):
+        return body.get("module") == "stop"
+    return False
+
+
+def stop_paths(messages: Iterable[Any]) -> list[dict[str, int]]:
+    """Each stop's tick at every stage of ``STOP_STAGES``, from a run's messages in tick order.
+
+    A stop is shown when the experimenter's ``stop_shown`` turns on; a stage is the first message of that
+    module after the stage before it that carries the stop. A stop whose way was not finished is left out.
+    """
+    paths: list[dict[str, int]] = []
+    current: dict[str, int] | None = None
+    was_shown = False
+    for m in messages:
+        module, channel = m.key.split("/")[2:4]
+        if (module, channel) == ("sim", "truth"):
+            shown = bool(m.body.get("stop_shown"))
+            if shown and not was_shown:
+                current = {"shown": m.tick}
+            was_shown = shown
+            continue
+        if current is None:
+            continue
+        stage = STOP_STAGES[len(current)]
+        if module == stage and _has_stop(module, channel, m.body):
+            current[stage] = m.tick
+            if len(current) == len(STOP_STAGES):
+                paths.append(current)
+                current = None
+    return paths
+
+
+@functools.cache
+def recorded_stop_paths(recording: Path) -> list[dict[str, int]]:
+    """``stop_paths`` of a recording (read once per recording)."""
+    return stop_paths(in_tick_order(recording))
+
+
+def stop_latency(paths: list[dict[str, int]]) -> dict[str, Any]:
+    """The mean ticks each stage added, and the whole way's mean, shortest and longest."""
+    if not paths:
+        return {"stops": 0}
+    stages = {b: round(float(np.mean([p[b] - p[a] for p in paths])), 1) for a, b in zip(STOP_STAGES, STOP_STAGES[1:],
+                                                                                           strict=False)}
+    whole = [p["sms"] - p["shown"] for p in paths]
+    return {"stops": len(paths), "stages": stages, "mean": round(float(np.mean(whole)), 1), "shortest": min(whole),
+            "longest": max(whole)}
+
+
 # ----------------------------------------------------------------------------- the shape of Fig. 19
 #: "The error peaks in the first part of the movement (at virtual time 23), and then goes down" (line 1221).
 #: The chapter gives the peak's unit, not the sizes; these are ours, stated before any run was judged:
@@ -226,6 +293,7 @@ def fig19(runs: list[Run]) -> dict[str, Any]:
     means = [r[1] for r in rows]
     out: dict[str, Any] = {
         "pairs": pairs,
+        "stop_latency": stop_latency([p for run in runs for p in recorded_stop_paths(run.recording)]),
         "by_units": [{"units": u, "mean_mm": _mm(m), "band_mm": _mm(h), "n": n} for u, m, h, n in rows],
     }
     if steps:
@@ -309,11 +377,15 @@ def statements(f19: dict[str, Any], f20: dict[str, Any]) -> list[dict[str, Any]]
     rows: list[dict[str, Any]] = []
     if "durations_reached" in f19:
         first, last = f19["durations_reached"]
+        way = f19.get("stop_latency") or {}
+        stages = ", ".join(f"{stage} +{ticks}" for stage, ticks in (way.get("stages") or {}).items())
+        because = (f"; the stop's way takes {way['mean']} ticks on average (shortest {way['shortest']}): {stages}"
+                   if way.get("stops") else "")
         rows.append(
             _row(
                 "Fig. 19",
                 "stops at 6-65 units, 2,400 pairs",
-                f"stops at {first}-{last} units (of those aimed at 6-65), {f19['pairs']} pairs",
+                f"stops at {first}-{last} units (of those aimed at 6-65), {f19['pairs']} pairs{because}",
                 first <= DURATIONS[0] and last >= DURATIONS[-1] and f19["pairs"] >= 2400,
             )
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -72,3 +73,32 @@ def test_the_shape_check_takes_a_rise_to_an_early_peak_then_a_decline():
 )
 def test_the_shape_check_rejects_curves_without_the_chapters_shape(name, curve):
     assert not lift.early_peak(UNITS, curve)["holds"], name
+
+
+def _message(key: str, tick: int, body: dict):
+    return SimpleNamespace(key=f"lida/a1/{key}", tick=tick, body=body)
+
+
+def test_the_stop_s_way_is_timed_stage_by_stage():
+    stop = {"id": "stop", "activation": 1.0}
+    messages = [
+        _message("sim/truth", 100, {"stop_shown": False}),
+        _message("sim/truth", 110, {"stop_shown": True}),
+        _message("perception/percept", 111, {"nodes": [stop]}),  # before sensory memory: not yet its stage
+        _message("sensory_memory/features", 111, {"features": {"stop": 1.0}}),
+        _message("perception/percept", 150, {"nodes": [stop]}),
+        _message("workspace/situation", 151, {"nodes": [stop]}),
+        _message("global_workspace/broadcast", 300, {"coalition": {"nodes": [{"id": "object"}]}}),
+        _message("global_workspace/broadcast", 400, {"coalition": {"nodes": [stop]}}),
+        _message("procedural/behavior", 480, {"action": "stop"}),
+        _message("sms/motor", 482, {"module": "stop"}),
+        _message("sim/truth", 600, {"stop_shown": True}),  # still shown: no new stop
+        _message("sim/truth", 700, {"stop_shown": False}),
+        _message("sim/truth", 800, {"stop_shown": True}),  # a stop whose way never finished
+        _message("sensory_memory/features", 801, {"features": {"stop": 1.0}}),
+    ]
+    paths = lift.stop_paths(messages)
+    assert paths == [{"shown": 110, "sensory_memory": 111, "perception": 150, "workspace": 151,
+                      "global_workspace": 400, "procedural": 480, "sms": 482}]
+    latency = lift.stop_latency(paths)
+    assert latency["mean"] == 372 and latency["stages"]["global_workspace"] == 249 and latency["stops"] == 1

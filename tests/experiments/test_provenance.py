@@ -9,7 +9,10 @@ import pytest
 from lida.experiments.provenance import SCENARIOS, line, provenance
 
 
-@pytest.mark.parametrize("name", ["lift", "lift_author_timing", "push", "push_dense", "push_central", "push_walls", "push_ahead", "priming"])
+CHAPTERS = ["lift", "lift_author_timing", "push", "push_dense", "push_central", "push_walls", "push_ahead", "priming"]
+
+
+@pytest.mark.parametrize("name", CHAPTERS)
 def test_no_value_of_a_chapters_scenario_is_unsaid(name):
     counts = provenance(SCENARIOS / f"{name}.toml")
     assert counts["unsaid"] == 0 and sum(counts.values()) >= 1, counts

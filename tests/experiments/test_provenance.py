@@ -8,7 +8,6 @@ import pytest
 
 from lida.experiments.provenance import SCENARIOS, line, provenance
 
-
 CHAPTERS = ["lift", "lift_author_timing", "push", "push_dense", "push_central", "push_walls", "push_ahead", "priming"]
 
 

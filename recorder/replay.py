@@ -12,6 +12,7 @@ test of every module in it.
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -238,17 +239,35 @@ def _inputs(recording: Recording, manifest: Message | None, result: ReplayResult
     return inputs
 
 
+#: How far apart two floats may be and still be the same output: the last bits only. A realtime module may
+#: reach a value by another order of the same float operations than its replay (a 1-ulp difference was seen
+#: in a behavior's activation, 0.25 against 0.2500000000000001); anything a change of behavior makes is larger.
+FLOAT_TOLERANCE = 1e-12
+
+
+def same(got: Any, want: Any) -> bool:
+    """Equal bodies, floats equal to within ``FLOAT_TOLERANCE`` (relative)."""
+    if isinstance(got, float) or isinstance(want, float):
+        both = isinstance(got, (int, float)) and isinstance(want, (int, float))
+        return both and not isinstance(got, bool) and math.isclose(got, want, rel_tol=FLOAT_TOLERANCE, abs_tol=1e-15)
+    if isinstance(got, dict) and isinstance(want, dict):
+        return got.keys() == want.keys() and all(same(got[k], want[k]) for k in got)
+    if isinstance(got, list) and isinstance(want, list):
+        return len(got) == len(want) and all(same(g, w) for g, w in zip(got, want, strict=True))
+    return got == want
+
+
 def _compare(result: ReplayResult, tick: int, produced: dict, expected: dict) -> None:
     for channel in sorted(set(produced) | set(expected)):
         got, want = produced.get(channel, []), expected.get(channel, [])
         result.compared += max(len(got), len(want))
-        if got == want:
+        if same(got, want):
             continue
         if len(got) != len(want):
             result.mismatches.append(f"tick {tick} {channel}: {len(got)} messages, recorded {len(want)}")
             continue
         for index, (g, w) in enumerate(zip(got, want, strict=True)):
-            if g != w:
+            if not same(g, w):
                 result.mismatches.append(f"tick {tick} {channel}[{index}]: {_diff(g, w)}")
                 break
 

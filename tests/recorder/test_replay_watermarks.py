@@ -45,3 +45,11 @@ def test_a_recording_cut_short_is_compared_as_far_as_it_goes():
     result = ReplayResult("m")
     _compare_watermarks(result, want, [watermark(t, th, s["out"], f) for t, th, s, f in want[:2]])
     assert result.ok
+
+
+def test_outputs_are_the_same_to_the_last_bits_of_a_float_only():
+    from recorder.replay import same
+
+    assert same({"a": [0.25, 1, "x"]}, {"a": [0.2500000000000001, 1, "x"]})  # one ulp: the same output
+    assert not same({"a": [0.25]}, {"a": [0.2500001]})  # a change of behavior is not
+    assert not same({"a": 1}, {"a": 1, "b": 2}) and not same([1.0, 2.0], [1.0]) and not same(True, 1.0)

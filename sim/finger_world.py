@@ -204,10 +204,9 @@ class FingerWorld(MjWorld):
         speed = math.hypot(vx, vy)
         distance = self.distance(place)
         if speed == 0.0 or distance == 0.0:
-            self._arriving = _Arrival(place, (0.0, 0.0), 0.0, 0.0, speed, distance)
+            self._arriving = _Arrival(place, (0.0, 0.0), 0.0, 0.0)
             return
-        self._arriving = _Arrival(place, (vx / speed, vy / speed), speed, speed * speed / (2.0 * distance),
-                                  speed, distance)
+        self._arriving = _Arrival(place, (vx / speed, vy / speed), speed, speed * speed / (2.0 * distance))
 
     def arriving(self) -> bool:
         """Whether the arrival period has begun (and the finger is not yet at rest)."""
@@ -334,5 +333,3 @@ class _Arrival:
     direction: tuple[float, float]
     speed: float  # m/s, the speed the finger is given now
     rate: float  # m/s^2
-    entry_speed: float  # m/s, when it began
-    entry_distance: float  # m, from the place when it began

@@ -4,7 +4,9 @@ The core is built from the declaration and seed stored in the recording (its lon
 memory in the process, never a live store), stepped at every tick of its schedule, and fed
 at each step what it consumed: in a lockstep recording, what the lockstep rule gives
 (`services.runtime.lockstep`, the same object the shell steps by), checked against the
-recorded manifest; in a realtime one, exactly what the manifest lists. Its outputs are
+recorded manifest; in a realtime one, exactly what the manifest lists, and the ticks it
+was stepped at: a realtime module that fell behind skipped scheduled ticks, and the
+manifest of the step after a skip says which step came before it (``after``). Its outputs are
 compared with the recorded ones, tick by tick. A recording is therefore a regression
 test of every module in it.
 """
@@ -141,8 +143,9 @@ def replay_recording(recording: Recording, module: str) -> ReplayResult:
     lockstep = recording.run.get("pacing") == "lockstep"
     rule = _lockstep(recording, mind, module) if lockstep else None
     promises = Promises(list(mind[module].publishes))
-    tick = core.first_tick()
-    promises.promise(tick - 1)
+    jumps = {m.body["after"]: m.tick for m in manifests.values() if "after" in m.body}  # previous step: next
+    tick = jumps.get(-1, core.first_tick())
+    promises.promise(core.first_tick() - 1)
     while tick <= last:
         inputs = _inputs(recording, manifests.get(tick), result)
         if rule is not None:
@@ -154,7 +157,7 @@ def replay_recording(recording: Recording, module: str) -> ReplayResult:
         promises.promise(core.next_output_tick(tick) - 1)
         result.steps += 1
         result.last_tick = tick
-        tick = core.next_step_tick(tick)
+        tick = jumps.get(tick, core.next_step_tick(tick))
     recorded = recording.by_key.get(f"{prefix}/{module}/watermark", [])
     if lockstep:
         ticks = int(recording.run.get("ticks", 0))

@@ -237,8 +237,9 @@ def _manifests_name_what_was_sent(run: Run, heard: Heard) -> list[str]:
     consumed: set[tuple[str, int]] = set()
     for _, manifest in heard.by_channel.get("manifest", []):
         items = manifest.body["consumed"]
-        if not items:
-            return [f"manifest at tick {manifest.tick} lists nothing (publish one only on steps that consumed)"]
+        if not items and "after" not in manifest.body:
+            return [f"manifest at tick {manifest.tick} lists nothing and skipped nothing (publish one only on "
+                    "steps that consumed or came after skipped ticks)"]
         for item in items:
             ident = (item["key"], item["seq"])
             original = sent.get(ident)

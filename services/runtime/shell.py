@@ -369,8 +369,9 @@ class Shell:
             self._next_health = time.monotonic() + HEALTH_PERIOD_S
 
     # ----- stepping --------------------------------------------------------------
-    def _step(self, tick: int, inputs: Inputs) -> None:
-        """Step the core; its outputs and what it consumed wait in the outbox for the step message."""
+    def _step(self, tick: int, inputs: Inputs, after: int | None = None) -> None:
+        """Step the core; its outputs and what it consumed (and `after`, the previous step's tick when
+        scheduled ticks were skipped) wait in the outbox for the step message."""
         outputs = self.core.step(tick, inputs)
         self.counters.steps += 1
         self._last_tick = tick
@@ -380,7 +381,7 @@ class Shell:
             schema = self.schemas[self.wiring.publishes[channel]]
             for body in bodies:
                 self._outbox.add_output(channel, schema.name, schema.version, body)
-        self._outbox.add_consumed(tick, inputs)
+        self._outbox.add_consumed(tick, inputs, after)
 
     def _publish(self, channel: str, tick: int, body: dict[str, Any]) -> None:
         seq = self._seq.get(channel, -1) + 1
@@ -561,7 +562,7 @@ class Shell:
                 self.log.info("%s: joining a running mind at tick %d", self.name, due)
             self.counters.skipped += (due - tick) // self.core.params.period
             self._pump(0)
-            self._step(due, self.lockstep.take())
+            self._step(due, self.lockstep.take(), self._last_tick if due > tick else None)
             self._send(due)
             tick = self.core.next_step_tick(due)
 

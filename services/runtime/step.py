@@ -37,15 +37,20 @@ class Outbox:
         self.seqs[channel] = seq
         self.out.append({"channel": channel, "schema": schema, "version": version, "seq": seq, "body": body})
 
-    def add_consumed(self, tick: int, inputs: Mapping[str, Iterable[Message]]) -> None:
-        """What a step at `tick` consumed (nothing is noted for a step that consumed nothing)."""
+    def add_consumed(self, tick: int, inputs: Mapping[str, Iterable[Message]], after: int | None = None) -> None:
+        """What a step at `tick` consumed, and `after`, the tick of the step before it when the module
+        skipped scheduled ticks to get here (realtime, behind): without it a replay could not know
+        which ticks the module stepped. A step that consumed nothing and skipped nothing is not noted."""
         listed = [
             {"port": port, "key": m.key, "seq": m.seq, "tick": m.tick}
             for port, messages in inputs.items()
             for m in messages
         ]
-        if listed:
-            self.consumed.append({"tick": tick, "inputs": listed})
+        if listed or after is not None:
+            entry: dict[str, Any] = {"tick": tick, "inputs": listed}
+            if after is not None:
+                entry["after"] = after
+            self.consumed.append(entry)
 
     def body(self, promise: dict[str, Any] | None = None) -> dict[str, Any]:
         """The step message's body, and the outbox emptied."""
@@ -99,14 +104,25 @@ class Expander:
             return [message]
         return self.expand(message, schemas["manifest"].version, schemas["watermark"].version)
 
-    def expand(self, step: Message, manifest_version: int = 1, watermark_version: int = 1) -> list[Message]:
-        """The per-channel messages of one (schema-valid) step message, in protocol 1's order."""
+    def expand(
+        self, step: Message, manifest_version: int | None = None, watermark_version: int | None = None
+    ) -> list[Message]:
+        """The per-channel messages of one (schema-valid) step message, in protocol 1's order; the
+        manifests and watermarks have the schema files' versions unless told others."""
+        if manifest_version is None or watermark_version is None:
+            from .schemas import registry  # noqa: PLC0415 - as in `view`
+
+            schemas = registry()
+            manifest_version = manifest_version or schemas["manifest"].version
+            watermark_version = watermark_version or schemas["watermark"].version
         src, body = step.src, step.body
         module = step.key.rsplit("/", 2)[-2] if step.key.endswith(f"/{STEP}") else src
         manifest_key = self.key(module, "manifest")
 
         def manifest(entry: dict[str, Any]) -> Message:
             seq, consumed = self._next(manifest_key), {"consumed": entry["inputs"]}
+            if "after" in entry:
+                consumed["after"] = entry["after"]
             return Message("manifest", manifest_version, src, seq, entry["tick"], consumed, manifest_key)
 
         earlier = [manifest(e) for e in body["consumed"] if e["tick"] < step.tick]

@@ -162,7 +162,7 @@ def test_garbage_is_counted_logged_once_and_dropped(tmp_path, pacing):
 def deeply_nested(depth: int) -> bytes:
     """A valid ~1 KB envelope whose body nests `depth` arrays: msgpack decodes it (its limit is 1024)."""
     p = msgpack.packb
-    fields = ("schema", "step", "version", 1, "src", "intruder", "seq", 0, "tick", 0)
+    fields = ("schema", "step", "version", registry()["step"].version, "src", "intruder", "seq", 0, "tick", 0)
     head = b"\x86" + b"".join(p(x) for x in fields)
     return head + p("body") + b"\x82" + p("consumed") + b"\x90" + p("out") + b"\x91" * depth + p(1.0)
 

@@ -76,3 +76,18 @@ def test_the_view_keeps_to_the_step_keys_module_and_leaves_what_is_no_step_messa
     assert expander.view(broken) == [broken]  # not the step schema: itself, as it came
     health = Message("health", 1, "tick", 0, 0, {}, "lida/a1/tick/health")
     assert expander.view(health) == [health]
+
+
+def test_a_step_after_skipped_ticks_is_noted_with_the_step_before_it_even_with_nothing_consumed():
+    """A realtime module that fell behind steps only its latest due tick; the entry's `after` lets a
+    replay step where it stepped (PROTOCOL.md 2.4), and the recording's manifest keeps it."""
+    box = Outbox()
+    box.add_consumed(12, {}, after=2)  # ticks 7 skipped, nothing consumed
+    box.add_consumed(17, {"ticks": [frame(0, 16)]})
+    body = box.body()
+    assert body["consumed"][0] == {"tick": 12, "inputs": [], "after": 2}
+    assert "after" not in body["consumed"][1]
+    view = Expander("lida/a1").view(step_message(body, 17))
+    assert [(m.tick, m.body.get("after")) for m in view] == [(12, 2), (17, None)]
+    assert all(registry()[m.schema].errors(m) is None for m in view)
+    assert registry()[STEP].errors(step_message(body, 17)) is None

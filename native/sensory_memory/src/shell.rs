@@ -609,7 +609,9 @@ impl Shell {
 
     // ----- stepping ----------------------------------------------------------------------
 
-    fn step(&mut self, tick: i64, inputs: Inputs) {
+    /// Step the core; `after` is the previous step's tick when scheduled ticks were skipped to get here
+    /// (realtime, behind): the consumed entry then says so, so that a replay steps where this did.
+    fn step(&mut self, tick: i64, inputs: Inputs, after: Option<i64>) {
         let frames: Vec<Frame> = inputs
             .iter()
             .filter(|(port, _)| port == "frame")
@@ -628,7 +630,7 @@ impl Shell {
             let body = map([("values", values), ("frame_tick", Mp::from(dorsal.frame_tick))]);
             self.add_output("dorsal", body);
         }
-        if !inputs.is_empty() {
+        if !inputs.is_empty() || after.is_some() {
             let consumed: Vec<Mp> = inputs
                 .iter()
                 .flat_map(|(port, ms)| {
@@ -642,7 +644,11 @@ impl Shell {
                     })
                 })
                 .collect();
-            self.consumed.push(map([("tick", Mp::from(tick)), ("inputs", Mp::Array(consumed))]));
+            let mut entry = vec![("tick", Mp::from(tick)), ("inputs", Mp::Array(consumed))];
+            if let Some(previous) = after {
+                entry.push(("after", Mp::from(previous)));
+            }
+            self.consumed.push(map(entry));
         }
     }
 
@@ -749,7 +755,7 @@ impl Shell {
                 return;
             }
             let inputs = self.lockstep.take(Some(tick));
-            self.step(tick, inputs);
+            self.step(tick, inputs, None);
             self.promise(self.core.next_output_tick(tick) - 1, false, Some(tick));
             tick = self.core.next_step_tick(tick);
         }
@@ -838,7 +844,8 @@ impl Shell {
 
             self.pump(0.0);
             let inputs = self.lockstep.take(None);
-            self.step(due, inputs);
+            let after = if due > tick { Some(self.last_tick) } else { None };
+            self.step(due, inputs, after);
             self.send(due, None);
             tick = self.core.next_step_tick(due);
         }

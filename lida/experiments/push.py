@@ -39,6 +39,7 @@ from scipy import stats
 
 from recorder.reader import in_tick_order
 
+from .box_moves import Trace, driver_of, moved_by, plot_push, pushes
 from .provenance import SCENARIOS, provenance
 from .provenance import line as provenance_line
 from .runner import Condition, Run, runs_for
@@ -128,6 +129,7 @@ class PushRun:
 
     rewards: list[float]  # per SMS step (0 where the pusher had no command out)
     distances: list[float]  # per trial, m, summed over the boxes
+    trace: Trace  # the ground truth a step and whose command was out: who moved the boxes (box_moves)
 
 
 @functools.cache
@@ -137,13 +139,16 @@ def read_run(recording: Path) -> PushRun:
     reward_at: dict[int, float] = {}
     distances: dict[int, float] = {}
     last: tuple[int, list[list[float]]] | None = None
+    trace, driver = Trace(), "none"
     for m in in_tick_order(recording):
         if m.key.endswith("/sms/learning"):
             steps.append(m.tick)
+            driver = driver_of(m.body)
             for update in m.body["updates"]:
                 if update["fsm"] == "pusher":
                     reward_at[len(steps) - 2] = float(update["r"])  # the previous step's command earned it
         elif m.key.endswith("/sim/truth") and "boxes" in m.body:
+            trace.add_truth(m.tick, m.body, driver)
             trial, boxes = int(m.body["trial"]), m.body["boxes"]
             if last is not None and last[0] == trial:
                 moved = sum(math.dist(a, b) for a, b in zip(last[1], boxes, strict=True))
@@ -152,7 +157,7 @@ def read_run(recording: Path) -> PushRun:
                 distances.setdefault(trial, 0.0)
             last = (trial, boxes)
     rewards = [reward_at.get(k, 0.0) for k in range(len(steps))]
-    return PushRun(rewards, [distances[k] for k in sorted(distances)])
+    return PushRun(rewards, [distances[k] for k in sorted(distances)], trace)
 
 
 def average_reward(rewards: list[float], every: int) -> list[float]:
@@ -203,6 +208,7 @@ def analyse(runs: list[Run], out: Path, size: Size) -> dict[str, Any]:
             result = summary["layouts"][layout]["readings"][reading] = _reading(by_condition)
             tag = f"{layout}_{reading}"
             _plot(by_condition, result["table3"], size, out, tag)
+            result["learned_push"] = _learned_push(by_condition, out / f"box_push_{tag}.png", tag)
             _write_csv(by_condition, size, out / f"push_{tag}.csv")
     example_trial(runs, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -226,8 +232,42 @@ def _reading(by_condition: dict[str, list[PushRun]]) -> dict[str, Any]:
             "distance_m_ci95": _round(distance_half),
             "distance_m_per_seed": [round(d, 4) for d in moved[name]],
             "dissertation_distance_m": TABLE3[name],
+            "moved_by_m": _mean_by([moved_by(r.trace) for r in by_condition[name]]),
+            "pushes": sum(len(pushes(r.trace)) for r in by_condition[name]),
         }
     return {"table3": table, "claims": claims(final, moved)}
+
+
+def _mean_by(parts: list[dict[str, float]]) -> dict[str, float]:
+    """Each FSM's metres of box path, the mean over the seeds."""
+    names = sorted({name for part in parts for name in part})
+    return {name: round(float(np.mean([part.get(name, 0.0) for part in parts])), 4) for name in names}
+
+
+def _learned_push(by_condition: dict[str, list[PushRun]], path: Path, tag: str) -> dict[str, Any]:
+    """Did a learned agent push a box? The learned conditions' pushes, the pusher's among them, and the
+    largest one drawn (the pusher's if any, else any learned FSM's); the plain answer if none moved a box."""
+    found = [(name, k, push) for name in LEARNING for k, run in enumerate(by_condition[name])
+             for push in pushes(run.trace)]
+    by_pusher = [f for f in found if f[2].driver == "pusher"]
+    result: dict[str, Any] = {
+        "runs": sum(len(by_condition[name]) for name in LEARNING),
+        "pushes": len(found),
+        "pushes_by_pusher": len(by_pusher),
+        "pusher_m": round(sum(push.by.get("pusher", 0.0) for _, _, push in found), 4),
+    }
+    if not found:
+        result["answer"] = f"no learned agent moved a box ({result['runs']} learned runs)"
+        return result
+    name, k, push = max(by_pusher or found, key=lambda f: f[2].distance)
+    who = "its pusher" if push.driver == "pusher" else f"its {push.driver} (no push was the pusher's)"
+    result["largest"] = {"condition": name, "seed_index": k, "trial": push.trial, "start": push.start,
+                         "end": push.end, "distance_m": round(push.distance, 4), "by": push.by}
+    result["answer"] = (f"{LABELS[name]} (seed index {k}), trial {push.trial}, ticks {push.start}-{push.end}: "
+                        f"{who} moved a box {push.distance * 1000:.0f} mm")
+    result["figure"] = plot_push(by_condition[name][k].trace, push,
+                                 f"{tag}: {result['answer']}", path).name
+    return result
 
 
 def claims(final: dict[str, list[float]], moved: dict[str, list[float]]) -> list[dict[str, Any]]:
@@ -286,6 +326,12 @@ def _text(summary: dict[str, Any], title: str, result: dict[str, Any]) -> str:
             f"{LABELS[name]:14s} {row['distance_m']:>12.4f}{ci:10s} {row['dissertation_distance_m']:>13.4f} "
             f"{row['average_reward']:>12.4f}{rci}"
         )
+    lines += ["", "who moved the boxes (m of their paths, mean over the seeds, by the FSM whose command was out):"]
+    for name, row in result["table3"].items():
+        parts = ", ".join(f"{fsm} {m:.4f}" for fsm, m in row.get("moved_by_m", {}).items() if m > 0) or "nobody"
+        lines.append(f"  {LABELS[name]:14s} {parts} ({row.get('pushes', 0)} pushes)")
+    if "learned_push" in result:
+        lines.append(f"a learned agent pushing a box: {result['learned_push']['answer']}")
     lines += ["", f"{'claim':48s} {'criterion':15s} {'holds':6s} significant (Welch, p < 0.05 each)"]
     for c in result["claims"]:
         weakest = max((t["p"] for t in c["tests"] if t["p"] is not None), default=None)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from lida.experiments import push
+from lida.experiments.box_moves import Trace
 
 
 def test_the_average_reward_is_the_rewards_so_far_over_the_steps_so_far():
@@ -49,8 +50,12 @@ def test_each_reading_gets_its_own_table_figures_and_claims(tmp_path, monkeypatc
              ("measured", "dense"): 0.3}
 
     def fake(recording):
-        _, reading, layout = recording.stem.rsplit("_seed", 1)[0].rsplit("_", 2)
-        return push.PushRun([1.0, -3.0] * 20, [moved[(reading, layout)]] * 2)
+        name, reading, layout = recording.stem.rsplit("_seed", 1)[0].rsplit("_", 2)
+        trace = Trace()
+        for k, x in enumerate((0.0, 0.0, 0.01, 0.02) if layout == "fig23" else (0.0,) * 4):  # a box pushed in fig23
+            trace.add_truth(50 * k, {"trial": 0, "robot": [x, 0.0, 0.0], "boxes": [[x, 0.0]]},
+                            "pusher" if name.startswith(("constant", "dynamic")) else "finder")
+        return push.PushRun([1.0, -3.0] * 20, [moved[(reading, layout)]] * 2, trace)
 
     monkeypatch.setattr(push, "read_run", fake)
     summary = push.analyse(runs, tmp_path, size)
@@ -59,6 +64,11 @@ def test_each_reading_gets_its_own_table_figures_and_claims(tmp_path, monkeypatc
         assert table["dynamic"]["distance_m"] == pytest.approx(2 * distance) and table["dynamic"]["seeds"] == 2
         for name in (f"fig24_{layout}_{reading}.png", f"table3_{layout}_{reading}.png", f"push_{layout}_{reading}.csv"):
             assert (tmp_path / name).is_file(), name
+    fig23 = summary["layouts"]["fig23"]["readings"]["measured"]
+    assert fig23["table3"]["handcoded"]["moved_by_m"] == {"finder": 0.02}  # its finder drove the push
+    assert fig23["learned_push"]["pushes_by_pusher"] == 8 and (tmp_path / "box_push_fig23_measured.png").is_file()
+    assert "its pusher moved a box 20 mm" in fig23["learned_push"]["answer"]
+    assert summary["layouts"]["dense"]["readings"]["commanded"]["learned_push"]["answer"].startswith("no learned")
     text = (tmp_path / "summary.txt").read_text()
     assert "layout dense (push_dense), forward movement measured" in text
     assert "density check: the random agent moved the boxes 1.4000 m" in text

@@ -195,14 +195,13 @@ def _recover(args: argparse.Namespace) -> int:
 def _conformance(args: argparse.Namespace) -> int:
     from .conformance import main as conformance
 
-    rest = args.command_line
-    if "--" not in rest:
+    command = getattr(args, "candidate", None)
+    if not command:
         raise SystemExit("lida conformance: put the candidate's command after --, e.g. "
                          "lida conformance sensory_memory -- bin/native sensory_memory")
-    split = rest.index("--")
-    options, command = rest[:split], rest[split + 1 :]
-    if options:  # options given after MODULE: parse them where argparse expects them, before it
-        args = parser().parse_args(["conformance", *options, args.module, "--"])
+    if args.command_line:  # what came between MODULE and --: lida's options, or a command missing its --
+        raise SystemExit(f"lida conformance: unexpected {' '.join(args.command_line)!r} before --; options go "
+                         "before MODULE or after it, the candidate's command after --")
     pacings = ["lockstep", "realtime"] if args.pacing == "both" else [args.pacing]
     recording = Path(args.recording) if args.recording else None
     return conformance(args.module, command, recording, pacings, args.ticks, args.scenario, args.seed, Path(args.out))
@@ -310,8 +309,8 @@ def parser() -> argparse.ArgumentParser:
         "survival of bad input. Example: lida conformance sensory_memory -- bin/native sensory_memory",
     )
     conformance.add_argument("module", help="the module it replaces (a name in mind.toml)")
-    conformance.add_argument("command_line", nargs=argparse.REMAINDER, metavar="-- COMMAND...",
-                             help="the candidate's command line")
+    conformance.add_argument("command_line", nargs="*", metavar="-- COMMAND...",
+                             help="the candidate's command line, after --")
     conformance.add_argument("--recording", help="a lockstep recording of the whole mind (default: made once, here)")
     conformance.add_argument("--pacing", choices=["lockstep", "realtime", "both"], default="both")
     conformance.add_argument("--scenario", default="grip", help="the reference run's scenario (default grip)")
@@ -351,7 +350,12 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] and argv[0] in OWN_PARSERS:  # their own options, which argparse would take for lida's
         module = importlib.import_module(OWN_PARSERS[argv[0]][0])
         return module.main(argv[1:])
+    candidate: list[str] | None = None
+    if argv[:1] == ["conformance"] and "--" in argv:  # the candidate's command is its own: argparse never sees it
+        split = argv.index("--")
+        argv, candidate = argv[:split], argv[split + 1 :]
     args = parser().parse_args(argv)
+    args.candidate = candidate
     try:
         return args.func(args)
     except (FileNotFoundError, ValueError) as exc:

@@ -206,11 +206,11 @@ def realtime(plan: Plan, run: Run, heard: Heard) -> tuple[list[str], dict[str, A
         failures.append(f"{off[0].key} at tick {off[0].tick}: not a step tick ({schedule})")
     failures += _manifests_name_what_was_sent(run, heard)
     failures += _within_the_clock(plan, run, heard)
-    healths = [m.body for _, m in heard.by_channel.get("health", [])]
-    figures = {
-        "steps": healths[-1]["steps"] if healths else 0,
-        "max tick_lag": max((h["tick_lag"] for h in healths), default=0),
-        "skipped": healths[-1]["skipped"] if healths else 0,
+    healths = [m.body for _, m in heard.by_channel.get("health", []) if isinstance(m.body, dict)]
+    figures = {  # a field a candidate left out reads as 0 here; the health checks name it as a fault
+        "steps": healths[-1].get("steps", 0) if healths else 0,
+        "max tick_lag": max((h.get("tick_lag", 0) for h in healths), default=0),
+        "skipped": healths[-1].get("skipped", 0) if healths else 0,
     }
     if not stepped:
         failures.append("it published nothing in realtime")

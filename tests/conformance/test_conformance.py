@@ -88,3 +88,26 @@ def test_the_readme_recipe_records_its_own_reference(tmp_path):
     again = subprocess.run([*args[:3], "--pacing", "lockstep", *args[3:]], cwd=ROOT, capture_output=True,
                            text=True, timeout=300)
     assert again.returncode == 0 and "recording the reference" not in again.stderr
+
+
+@pytest.mark.parametrize(("fault", "said"), [
+    ("bare-health", 'sensory_memory/health seq 0 (tick'),
+    ("bare-health", 'body: "tick_lag" is a required property'),
+    ("bad-manifest", 'body/consumed/0/inputs/0: "seq" is a required property'),
+])
+def test_a_candidates_malformed_runtime_messages_are_named_never_a_traceback(fault, said, grip_reference, tmp_path):
+    """A conformance tool reports a candidate's malformed health or manifest; it must not crash on one."""
+    done = conformance("sensory_memory", grip_reference, tmp_path, sys.executable, "-m",
+                       "tests.support.broken_module", "sensory_memory", fault, pacing="realtime")
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "Traceback" not in done.stdout + done.stderr, done.stdout + done.stderr
+    assert "does not conform" in done.stdout
+    assert said in done.stdout, done.stdout
+
+
+def test_a_health_without_its_optional_fields_conforms(grip_reference, tmp_path):
+    """`skipped` is optional in the health schema: a candidate that leaves it out conforms (the tool once
+    crashed on it with a KeyError)."""
+    done = conformance("sensory_memory", grip_reference, tmp_path, sys.executable, "-m",
+                       "tests.support.broken_module", "sensory_memory", "health-without-skipped", pacing="realtime")
+    assert done.returncode == 0 and "Traceback" not in done.stdout + done.stderr, done.stdout + done.stderr

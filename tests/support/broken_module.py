@@ -25,6 +25,9 @@ FAULTS = {
     "crash-on-bad-input": "the first invalid message kills the process",
     "no-barrier": "publishes a health message before the start-up barrier",
     "trusting": "trusts every schema-valid message (no rules 5-8: any src, seq and tick; any later clock)",
+    "bare-health": "its health messages lack tick_lag (required)",
+    "health-without-skipped": "its health messages lack skipped (optional: not a fault)",
+    "bad-manifest": "a consumed entry of its step messages lacks its seq",
 }
 
 
@@ -49,6 +52,12 @@ class BrokenShell(Shell):
             self._skip_a_seq(body["out"])
             if self.fault == "late-output" and body["out"]:
                 tick += 1
+            if self.fault == "bad-manifest":
+                for entry in body["consumed"]:
+                    for item in entry["inputs"]:
+                        item.pop("seq", None)
+        if channel == "health" and self.fault in ("bare-health", "health-without-skipped"):
+            body = {k: v for k, v in body.items() if k != ("tick_lag" if self.fault == "bare-health" else "skipped")}
         super()._publish(channel, tick, body)
 
     def _skip_a_seq(self, outputs: list[dict[str, Any]]) -> None:

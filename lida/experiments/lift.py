@@ -34,6 +34,7 @@ import numpy as np
 
 from recorder.reader import in_tick_order
 
+from . import lift_causes
 from .provenance import SCENARIOS, provenance
 from .provenance import line as provenance_line
 from .runner import Condition, Run, runs_for
@@ -65,10 +66,11 @@ class Size:
     repetitions: int  # Fig. 20 sequences per switching rate
     building: int  # lifts that build the memory before the heavy one
     rates: tuple[float, ...] = RATES
+    causes: int = 20  # lifts of the believed mass per cause of the overestimation (lift_causes)
 
 
 FULL = Size(blocks=40, durations=DURATIONS, repetitions=25, building=30)
-QUICK = Size(blocks=1, durations=list(range(6, 66, 6)), repetitions=2, building=8, rates=(0.9, 0.1))
+QUICK = Size(blocks=1, durations=list(range(6, 66, 6)), repetitions=2, building=8, rates=(0.9, 0.1), causes=2)
 
 
 # ----------------------------------------------------------------------------- the experimenter's schedules
@@ -116,6 +118,9 @@ def conditions(size: Size, seed: int = 0) -> list[Condition]:
         stops = [last] * size.repetitions
         name = f"fig20_{kind}"
         runs.append(Condition(name, _variant(kind, [HEAVY], stops), _ticks(stops), seed + 2000, "lift"))
+    if size.causes:  # beyond the text: what each omission of the internal model adds to the error
+        ticks = _ticks([last] * size.causes)
+        runs.extend(lift_causes.conditions(size.causes, last, TAIL, ticks, seed, BELIEVED))
     return runs
 
 
@@ -457,6 +462,7 @@ def table(summary: dict[str, Any]) -> str:
         lines.insert(0, provenance_line("lift", summary["provenance"]))
     for r in summary["statements"]:
         lines.append(f"{r['figure']:8s} {'yes' if r['holds'] else 'NO':5s}  {r['chapter']:62s} {r['ours']}")
+    lines.extend(lift_causes.lines(summary.get("causes") or {}))
     return "\n".join(lines) + "\n"
 
 
@@ -534,9 +540,11 @@ def analyse(runs: list[Run], out: Path) -> dict[str, Any]:
     """Figures, CSV and summary from the recordings."""
     f19 = fig19([r for r in runs if r.condition.name.startswith("fig19")])
     f20 = fig20([r for r in runs if r.condition.name.startswith("fig20")])
+    causes = lift_causes.analyse([r for r in runs if r.condition.name.startswith("cause_")], lifts, DURATIONS[-1])
     summary = {"unit_ticks": UNIT, "fig19": f19, "fig20": f20, "statements": statements(f19, f20),
-               "provenance": provenance(SCENARIOS / "lift.toml")}
+               "causes": causes, "provenance": provenance(SCENARIOS / "lift.toml")}
     _plot(f19, f20, out)
+    lift_causes.plot(causes, out)
     _write_csv(runs, out / "lifts.csv")
     example_trial([r for r in runs if r.condition.name.startswith("fig19")] or runs, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

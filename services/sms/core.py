@@ -50,7 +50,7 @@ from typing import Any
 
 from services.runtime import Core, Inputs, ModuleParams, Outputs
 
-from .estimation import EstimationParams, Estimator, eta, kalman_filter_class, load_motion
+from .estimation import EstimationParams, Estimator, InternalModel, eta, kalman_filter_class
 from .kinematics import MOVES, STEP, Arm, Pose, move
 from .learning import Learner, LearningParams
 from .memory import SensoryMotorMemory
@@ -444,20 +444,19 @@ class SmsCore(Core):
         if running.estimator is None:
             if sensed is None:
                 return
-            running.estimator = Estimator(self.params.estimation, sensed, running.eta)
+            running.estimator = Estimator(self.params.estimation, sensed, running.eta, self._internal_model())
         else:
-            load = self._load_motion(running.estimator.state) if running.loaded else None
-            running.estimator.step(sensed, load)
+            running.estimator.step(sensed, running.loaded)
         running.last_tick = self.tick
         self.pose = running.estimator.state
         running.report = self._report(running, sensed)
 
-    def _load_motion(self, pose: Pose) -> Any:
-        """What the believed load adds to a step's motion in velocity drive (none with position servos)."""
+    def _internal_model(self) -> InternalModel | None:
+        """The velocity servos as the SMS believes them (none with position servos: they reach their targets)."""
         p = self.params
-        if p.drive != "velocity" or p.believed_load == 0.0:
+        if p.drive != "velocity":
             return None
-        return load_motion(self.arm, pose, p.believed_load, p.velocity_gains, self._dt())
+        return InternalModel(self.arm, p.estimation.servos, p.velocity_gains, self._dt(), p.believed_load)
 
     def _dt(self) -> float:
         """Seconds per SMS step (1 tick = 1 ms)."""

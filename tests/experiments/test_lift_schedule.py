@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from lida.experiments import lift
+from lida.experiments import lift, lift_causes
 
 
 @pytest.mark.parametrize("rate", [0.1, 0.3, 0.5, 0.7, 0.9])
@@ -24,7 +24,7 @@ def test_the_experimenter_aims_each_stop_at_a_duration_and_never_before_the_tria
 
 
 def test_the_conditions_cover_both_figures_and_the_two_beyond_them():
-    size = lift.Size(blocks=2, durations=[6, 30, 65], repetitions=3, building=5, rates=(0.9, 0.1))
+    size = lift.Size(blocks=2, durations=[6, 30, 65], repetitions=3, building=5, rates=(0.9, 0.1), causes=0)
     runs = lift.conditions(size, seed=1)
     names = [c.name for c in runs]
     assert names[:2] == ["fig19_block00", "fig19_block01"] and names[-2:] == ["fig20_kalman", "fig20_none"]
@@ -102,3 +102,31 @@ def test_the_stop_s_way_is_timed_stage_by_stage():
                       "global_workspace": 400, "procedural": 480, "sms": 482}]
     latency = lift.stop_latency(paths)
     assert latency["mean"] == 372 and latency["stages"]["global_workspace"] == 249 and latency["stops"] == 1
+
+
+def test_each_cause_of_the_overestimation_gives_the_model_one_part_of_the_world_s_arm():
+    size = lift.Size(blocks=1, durations=[30], repetitions=1, building=2, rates=(0.5,), causes=4)
+    causes = {c.name: c for c in lift.conditions(size) if c.name.startswith("cause_")}
+    assert sorted(causes) == sorted(f"cause_{c}" for c in lift_causes.CAUSES)
+    servos = {name: c.overlay["sms"]["estimation"]["servos"] for name, c in causes.items()}
+    assert servos["cause_chapter"] == {} and set(servos["cause_all"]) == {"inertia", "damping", "tilt"}
+    assert servos["cause_tilt"] == {"tilt": True}
+    world = lift_causes.world_servos()  # the world's own arm: armature 0.005 kg m^2 and damping 0.1 in arm.xml
+    assert servos["cause_acceleration"]["inertia"] == world["inertia"] and world["damping"] == [0.1, 0.1, 0.1]
+    assert all(i > 0.005 for i in world["inertia"]) and world["inertia"][0] > world["inertia"][2]
+    for c in causes.values():
+        assert c.overlay["sms"]["estimation"]["kind"] == "kalman"
+        assert c.overlay["sim"]["lift"]["masses"] == [lift.BELIEVED]
+        assert len(c.overlay["sim"]["lift"]["stops"]) == 4
+
+
+def test_a_cause_s_share_is_the_part_of_the_chapter_model_s_error_it_removes():
+    def run(name, errors):
+        return SimpleNamespace(condition=SimpleNamespace(name=name), recording=errors)
+
+    def read(errors):
+        return [SimpleNamespace(errors={u: e for u in range(6, 66)}, stop_error=e) for e in errors]
+
+    out = lift_causes.analyse([run("cause_chapter", [0.002]), run("cause_tilt", [0.0015])], read, 65)
+    assert out["chapter"]["mean_mm"] == 2.0 and out["tilt"]["share"] == 0.25
+    assert "removes 25%" in "\n".join(lift_causes.lines(out))

@@ -9,7 +9,16 @@ import numpy as np
 import pytest
 
 from services.sms.core import SmsCore, SmsParams
-from services.sms.estimation import EstimationParams, Estimator, eta, load_motion
+from services.sms.estimation import (
+    EstimationParams,
+    Estimator,
+    InternalModel,
+    ServoModel,
+    eta,
+    load_levers,
+    load_motion,
+    vertical_levers,
+)
 from services.sms.kinematics import Arm
 from services.sms.memory import ErrorMemory, SensoryMotorMemory
 
@@ -212,3 +221,60 @@ def test_only_a_core_that_estimates_imports_the_kalman_filter():
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True).stdout
     assert out.split("\n")[:2] == ["grip False", "lift True"], out
+
+
+# ----------------------------------------------------------------------------- the internal model's servos
+GAINS = (5.0, 4.0, 2.0)
+
+
+def test_the_plain_internal_model_is_the_command_plus_the_believed_load():
+    arm, pose = Arm(0.155, 0.135), (0.3, 1.6, math.pi - 1.9)
+    model = InternalModel(arm, ServoModel(), GAINS, 0.01, 0.2)
+    command = np.array([0.001, -0.002, 0.008])
+    np.testing.assert_array_equal(model.motion(command, pose, True), command + load_motion(arm, pose, 0.2, GAINS, 0.01))
+    np.testing.assert_array_equal(model.motion(command, pose, False), command)
+
+
+def test_inertia_makes_a_step_of_speed_lag_and_damping_makes_it_droop():
+    arm, pose = Arm(0.155, 0.135), (0.3, 1.6, math.pi - 1.9)
+    command = np.array([0.002, -0.004, 0.008])  # rad a 10 ms step
+    lagging = InternalModel(arm, ServoModel(inertia=(0.03, 0.015, 0.007)), GAINS, 0.01, 0.0)
+    moves = np.array([lagging.motion(command, pose, False) for _ in range(30)])
+    assert np.all(np.abs(moves[0]) < np.abs(command))  # the first step lags the command
+    np.testing.assert_allclose(moves[-1], command, rtol=1e-6)  # then the servo is at speed
+    lag = np.array([0.03, 0.015, 0.007]) / np.array(GAINS)  # s, I / kv
+    np.testing.assert_allclose(30 * command - moves.sum(axis=0), command / 0.01 * lag, rtol=1e-3)  # lost: speed x T
+    damped = InternalModel(arm, ServoModel(damping=(0.1, 0.1, 0.1)), GAINS, 0.01, 0.0)
+    np.testing.assert_allclose(damped.motion(command, pose, False), command * np.array(GAINS) / (np.array(GAINS) + 0.1))
+
+
+def test_the_tilted_hand_s_levers_are_the_world_s():
+    """With the hand's angle in them, the levers are what MuJoCo's Jacobian gives the held box's centre."""
+    import mujoco
+
+    from sim.world import ArmDrive, build_model
+
+    model = build_model("sim/worlds/grip.xml", None, ArmDrive(drive="velocity", gravity_compensation=True))
+    data = mujoco.MjData(model)
+    arm = Arm(SmsParams().arm1, SmsParams().arm2)
+    joints = ("joint1", "joint2", "joint3")
+    dofs = [model.jnt_dofadr[model.joint(j).id] for j in joints]
+    for tilt in (0.0, 0.03, -0.05):
+        pose = (0.8, math.pi - 0.8 - 1.03 + tilt, 1.03)  # the lift's start pose, the hand tilted by `tilt`
+        for joint, angle in zip(joints, pose, strict=True):
+            data.qpos[model.jnt_qposadr[model.joint(joint).id]] = angle
+        mujoco.mj_forward(model, data)
+        body, centre = model.jnt_bodyid[model.joint("joint3").id], 0.188
+        frame, origin = data.xmat[body].reshape(3, 3), data.xpos[body]
+        if tilt == 0.0:  # the box's centre, straight below joint3, fixed in the hand's frame
+            below = data.xanchor[model.joint("joint3").id] + np.array([0.0, 0.0, -centre])
+            local = frame.T @ (below - origin)
+        point = origin + frame @ local
+        jacp = np.zeros((3, model.nv))
+        mujoco.mj_jac(model, data, jacp, None, point, body)
+        levers, _ = load_levers(arm, pose, centre)
+        np.testing.assert_allclose(levers, -jacp[2, dofs], atol=2e-4)  # generalised gravity force / (m g)
+        if tilt == 0.0:
+            np.testing.assert_allclose(levers, vertical_levers(arm, pose), atol=2e-4)
+    with pytest.raises(ValueError, match="servos.inertia: expected three finite numbers >= 0"):
+        EstimationParams(servos=ServoModel(inertia=(0.1, -1.0, 0.0))).check()

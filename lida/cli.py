@@ -130,8 +130,10 @@ def _experiment(args: argparse.Namespace) -> int:
     from .experiments import grip, lift, priming, push
 
     out = Path(args.out or f"out/{args.name}{'-quick' if args.quick else ''}")
-    if args.name != "lift" and (args.blocks is not None or args.repetitions is not None):
-        raise SystemExit("lida experiment: --blocks and --repetitions are the lift experiment's")
+    if args.name != "lift" and (args.blocks is not None or args.repetitions is not None or args.unit is not None):
+        raise SystemExit("lida experiment: --blocks, --repetitions and --unit are the lift experiment's")
+    if args.name not in ("lift", "push") and args.jobs != 1:
+        raise SystemExit("lida experiment: --jobs is the lift and push experiments'")
     if args.name != "push" and (args.seeds is not None or args.layout):
         raise SystemExit("lida experiment: --seeds and --layout are the push experiment's")
     given = [f"--{k.replace('_', '-')}" for k in ("trials", "control_trials", "rate", "pacing", "no_ablations")
@@ -143,7 +145,8 @@ def _experiment(args: argparse.Namespace) -> int:
         return priming.main(out, args.quick, args.seed, args.port, args.replot, args.trials, args.control_trials,
                             args.rate, pacings, not args.no_ablations)
     if args.name == "lift":
-        return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions)
+        return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions, args.jobs,
+                         args.unit or lift.UNIT)
     if args.name == "push":
         return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs, args.layout)
     return grip.main(out, args.quick, args.seed, args.port, args.replot)
@@ -267,7 +270,13 @@ def parser() -> argparse.ArgumentParser:
         help="push: run this layout of the arena only (repeatable; default all: fig23, dense, central, walls, ahead; "
              "--quick fig23)",
     )
-    experiment.add_argument("--jobs", type=_positive, default=1, help="push: minds run at once (2 suit two cores)")
+    experiment.add_argument("--jobs", type=_positive, default=1, help="lift, push: minds run at once (2 suit 2 cores)")
+    experiment.add_argument(
+        "--unit",
+        type=int,
+        choices=(10, 32),
+        help="lift: ticks in the chapter's time unit, the SMS's step: 10 (default) or 32 (the author's Webots step)",
+    )
     experiment.add_argument(
         "--trials", type=_positive, help="priming: realtime trials per configuration (default 1000; --quick 4)"
     )

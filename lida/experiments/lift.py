@@ -41,6 +41,10 @@ from .runner import Condition, Run, runs_for
 from .trial import example_trial
 
 UNIT = 10  # ticks in one of the chapter's time units: one SMS step (10 ms), one lift move, one estimation step
+#: The other reading of "unit": the author's Webots agent steps its world 32 ms at a time
+#: (WebotsEnvironment.TIME_STEP; docs/author-agent-ch5-ch6.md). With it the SMS steps, moves and
+#: estimates every 32 ticks (``--unit 32``); the rest of the mind keeps its timing.
+AUTHOR_UNIT = 32
 DURATIONS = list(range(6, 66))  # units; "the first 5 time units" are the initiation, not collected (line 1209)
 RATES = (0.9, 0.7, 0.5, 0.3, 0.1)  # Fig. 20 (a)-(e)
 LIGHT, BELIEVED, HEAVY = 0.1, 0.2, 0.3  # kg (line 1232)
@@ -48,9 +52,11 @@ LIGHT, BELIEVED, HEAVY = 0.1, 0.2, 0.3  # kg (line 1232)
 #: path, then the grab) and from the stop's showing to the SMS's stop (the stop's pass: 330 or 510 ms,
 #: as the attention codelet's and the broadcast's refractory periods fall), measured in lockstep runs
 #: of the lift scenario. The experimenter aims its stops with them; the figures bin each lift by the
-#: duration the SMS really lifted for. A stop said at a trial's very start arrives after 12-30 units
-#: of lifting: no shorter lift can be stopped the conscious way.
-FIRST_MOVE = 210
+#: duration the SMS really lifted for. With the 10-tick unit a stop said at a trial's very start
+#: arrives after 12-30 units of lifting: no shorter lift can be stopped the conscious way. With the
+#: 32-tick unit the SMS's grab takes longer (its steps are 32 ticks) and the same stop arrives
+#: after about 2 units (a lockstep block, 2026-12-22: a stop at the start gave a 2-unit lift).
+FIRST_MOVE = {UNIT: 210, AUTHOR_UNIT: 356}
 STOP_LATENCY = 420
 TAIL = 1200  # ticks from the stop's showing to the next trial: the stop arrives, and leaves consciousness
 BUILD_UNITS = 40  # duration of the 30 lifts that build the memory
@@ -67,6 +73,7 @@ class Size:
     building: int  # lifts that build the memory before the heavy one
     rates: tuple[float, ...] = RATES
     causes: int = 20  # lifts of the believed mass per cause of the overestimation (lift_causes)
+    unit: int = UNIT  # ticks per time unit: the SMS's step
 
 
 FULL = Size(blocks=40, durations=DURATIONS, repetitions=25, building=30)
@@ -74,9 +81,9 @@ QUICK = Size(blocks=1, durations=list(range(6, 66, 6)), repetitions=2, building=
 
 
 # ----------------------------------------------------------------------------- the experimenter's schedules
-def stop_after(units: int) -> int:
-    """Ticks after a trial's start at which to say stop, so that the lift lasts about `units`."""
-    return max(FIRST_MOVE + units * UNIT - STOP_LATENCY, 0)
+def stop_after(units: int, unit: int = UNIT) -> int:
+    """Ticks after a trial's start at which to say stop, so that the lift lasts about `units` of `unit` ticks."""
+    return max(FIRST_MOVE[unit] + units * unit - STOP_LATENCY, 0)
 
 
 def switching_masses(rate: float, count: int, rng: np.random.Generator) -> list[float]:
@@ -89,9 +96,14 @@ def switching_masses(rate: float, count: int, rng: np.random.Generator) -> list[
     return masses
 
 
-def _variant(estimation: str, masses: list[float], stops: list[int]) -> dict[str, Any]:
+def _variant(estimation: str, masses: list[float], stops: list[int], unit: int = UNIT) -> dict[str, Any]:
     lift = {"enabled": True, "masses": masses, "stops": stops, "stop_duration": 150, "tail": TAIL}
-    return {"sim": {"lift": lift}, "sms": {"estimation": {"kind": estimation}}}
+    return {"sim": {"lift": lift}, "sms": {"estimation": {"kind": estimation}, **_sms_step(unit)}}
+
+
+def _sms_step(unit: int) -> dict[str, Any]:
+    """The SMS's period for a unit of `unit` ticks (nothing to change for the scenario's own 10)."""
+    return {} if unit == UNIT else {"period": unit}
 
 
 def _ticks(stops: list[int]) -> int:
@@ -104,23 +116,24 @@ def conditions(size: Size, seed: int = 0) -> list[Condition]:
     runs = []
     for b in range(size.blocks):  # Fig. 19: each block's durations in a shuffled order
         order = [int(d) for d in rng.permutation(size.durations)]
-        stops = [stop_after(d) for d in order]
-        overlay = _variant("kalman", [BELIEVED], stops)
+        stops = [stop_after(d, size.unit) for d in order]
+        overlay = _variant("kalman", [BELIEVED], stops, size.unit)
         runs.append(Condition(f"fig19_block{b:02d}", overlay, ticks=_ticks(stops), seed=seed + b, base="lift"))
-    build, last = stop_after(BUILD_UNITS), stop_after(LAST_UNITS)
+    build, last = stop_after(BUILD_UNITS, size.unit), stop_after(LAST_UNITS, size.unit)
     for rate in size.rates:
         for k in range(size.repetitions):
             masses = switching_masses(rate, size.building, rng) + [HEAVY]
             stops = [build] * size.building + [last]
             name = f"fig20_rate{round(rate * 100):02d}_{k:02d}"
-            runs.append(Condition(name, _variant("memory", masses, stops), _ticks(stops), seed + 1000 + k, "lift"))
+            overlay = _variant("memory", masses, stops, size.unit)
+            runs.append(Condition(name, overlay, _ticks(stops), seed + 1000 + k, "lift"))
     for kind in ("kalman", "none"):  # beyond the text: what the memory changes
         stops = [last] * size.repetitions
         name = f"fig20_{kind}"
-        runs.append(Condition(name, _variant(kind, [HEAVY], stops), _ticks(stops), seed + 2000, "lift"))
+        runs.append(Condition(name, _variant(kind, [HEAVY], stops, size.unit), _ticks(stops), seed + 2000, "lift"))
     if size.causes:  # beyond the text: what each omission of the internal model adds to the error
         ticks = _ticks([last] * size.causes)
-        runs.extend(lift_causes.conditions(size.causes, last, TAIL, ticks, seed, BELIEVED))
+        runs.extend(lift_causes.conditions(size.causes, last, TAIL, ticks, seed, BELIEVED, _sms_step(size.unit)))
     return runs
 
 
@@ -466,7 +479,7 @@ def table(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _plot(f19: dict[str, Any], f20: dict[str, Any], out: Path) -> None:
+def _plot(f19: dict[str, Any], f20: dict[str, Any], out: Path, unit: int = UNIT) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -490,7 +503,7 @@ def _plot(f19: dict[str, Any], f20: dict[str, Any], out: Path) -> None:
                 label="during the lifts: every step of every lift (beyond the text)",
             )
         ax.axhline(0, color="k", lw=0.6)
-        ax.set_xlabel("duration of the lift (time units of 10 ms)")
+        ax.set_xlabel(f"duration of the lift (time units of {unit} ms)")
         ax.set_ylabel("estimated minus actual hand height (mm)")
         ax.set_title("Fig. 19: estimation error at the stop, plain Kalman filter (0.2 kg, believed 0.2 kg)", fontsize=9)
         ax.legend(fontsize=8)
@@ -536,15 +549,15 @@ def _write_csv(runs: list[Run], path: Path) -> None:
                     )
 
 
-def analyse(runs: list[Run], out: Path) -> dict[str, Any]:
+def analyse(runs: list[Run], out: Path, unit: int = UNIT) -> dict[str, Any]:
     """Figures, CSV and summary from the recordings."""
     f19 = fig19([r for r in runs if r.condition.name.startswith("fig19")])
     f20 = fig20([r for r in runs if r.condition.name.startswith("fig20")])
     causes = lift_causes.analyse([r for r in runs if r.condition.name.startswith("cause_")], lifts, DURATIONS[-1])
-    summary = {"unit_ticks": UNIT, "fig19": f19, "fig20": f20, "statements": statements(f19, f20),
+    summary = {"unit_ticks": unit, "fig19": f19, "fig20": f20, "statements": statements(f19, f20),
                "causes": causes, "provenance": provenance(SCENARIOS / "lift.toml")}
-    _plot(f19, f20, out)
-    lift_causes.plot(causes, out)
+    _plot(f19, f20, out, unit)
+    lift_causes.plot(causes, out, unit)
     _write_csv(runs, out / "lifts.csv")
     example_trial([r for r in runs if r.condition.name.startswith("fig19")] or runs, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -560,13 +573,15 @@ def main(
     replot: bool = False,
     blocks: int | None = None,
     repetitions: int | None = None,
+    jobs: int = 1,
+    unit: int = UNIT,
 ) -> int:
     """Run the lift experiments (or, with replot, reuse their recordings) and write their outputs into `out`."""
     size = QUICK if quick else FULL
-    size = replace(size, blocks=blocks or size.blocks, repetitions=repetitions or size.repetitions)
+    size = replace(size, blocks=blocks or size.blocks, repetitions=repetitions or size.repetitions, unit=unit)
     todo = conditions(size, seed)
-    runs = runs_for(todo, out, port, replot)
-    summary = analyse(runs, out)
+    runs = runs_for(todo, out, port, replot, jobs)
+    summary = analyse(runs, out, unit)
     print(table(summary))
     print(f"figures, CSV, recordings and summary in {out}")
     return 0

@@ -59,21 +59,25 @@ def world_servos(world: Path = ROOT / "sim" / "worlds" / "grip.xml") -> dict[str
     }
 
 
-def overlay(cause: str, servos: dict[str, Any], masses: list[float], lift: dict[str, Any]) -> dict[str, Any]:
+def overlay(
+    cause: str, servos: dict[str, Any], masses: list[float], lift: dict[str, Any], sms: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """The variant of the lift scenario for one cause: a plain Kalman filter, the model given `cause`'s parts."""
     given: dict[str, Any] = {}
     for part in CAUSES[cause]:
         given[part] = True if part == "tilt" else servos[part]
     estimation = {"kind": "kalman", "servos": given}
-    return {"sim": {"lift": {**lift, "masses": masses}}, "sms": {"estimation": estimation}}
+    return {"sim": {"lift": {**lift, "masses": masses}}, "sms": {**(sms or {}), "estimation": estimation}}
 
 
-def conditions(lifts: int, stop: int, tail: int, ticks: int, seed: int, mass: float) -> list[Condition]:
+def conditions(
+    lifts: int, stop: int, tail: int, ticks: int, seed: int, mass: float, sms: dict[str, Any] | None = None
+) -> list[Condition]:
     """One run per cause, `lifts` lifts of the believed mass, each stopped `stop` ticks after its start."""
     servos = world_servos()
     lift = {"enabled": True, "stops": [stop] * lifts, "stop_duration": 150, "tail": tail}
     return [
-        Condition(f"cause_{cause}", overlay(cause, servos, [mass], lift), ticks, seed + 3000, "lift")
+        Condition(f"cause_{cause}", overlay(cause, servos, [mass], lift, sms), ticks, seed + 3000, "lift")
         for cause in CAUSES
     ]
 
@@ -120,7 +124,7 @@ def lines(causes: dict[str, Any]) -> list[str]:
     return text
 
 
-def plot(causes: dict[str, Any], out: Path) -> None:
+def plot(causes: dict[str, Any], out: Path, unit: int = 10) -> None:
     """overestimation_causes.png: the error during the lifts under each model."""
     if not causes:
         return
@@ -136,7 +140,7 @@ def plot(causes: dict[str, Any], out: Path) -> None:
         style = "k-" if cause == "chapter" else "-"
         ax.plot([r["units"] for r in rows], [r["mean_mm"] for r in rows], style, label=label)
     ax.axhline(0, color="k", lw=0.6)
-    ax.set_xlabel("time unit of the lift (10 ms)")
+    ax.set_xlabel(f"time unit of the lift ({unit} ms)")
     ax.set_ylabel("estimated minus actual hand height (mm)")
     ax.set_title("The 0.2 kg lift, believed 0.2 kg: what the internal model is given", fontsize=9)
     ax.legend(fontsize=7)

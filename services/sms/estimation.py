@@ -74,9 +74,9 @@ class ServoModel:
     ``load_centre`` is then the held object's centre's distance from joint3 along the hand.
     """
 
-    inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    damping: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    tilt: bool = False
+    inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)  # kg m^2, joints 1-3 without the load (0: no acceleration)
+    damping: tuple[float, float, float] = (0.0, 0.0, 0.0)  # N m s/rad, the joints' viscous damping
+    tilt: bool = False  # true: the load's levers take the hand's angle (joint3 loaded)
     load_centre: float = 0.188  # m, joint3 to the held box's centre (the lift's start pose; sim/worlds/arm.xml)
 
     @property

@@ -130,3 +130,12 @@ def test_a_cause_s_share_is_the_part_of_the_chapter_model_s_error_it_removes():
     out = lift_causes.analyse([run("cause_chapter", [0.002]), run("cause_tilt", [0.0015])], read, 65)
     assert out["chapter"]["mean_mm"] == 2.0 and out["tilt"]["share"] == 0.25
     assert "removes 25%" in "\n".join(lift_causes.lines(out))
+
+
+def test_with_the_author_s_unit_the_sms_steps_every_32_ticks_and_the_stops_are_aimed_by_it():
+    size = lift.Size(blocks=1, durations=[6, 65], repetitions=1, building=2, rates=(0.5,), causes=1, unit=32)
+    runs = lift.conditions(size)
+    assert all(c.overlay["sms"]["period"] == 32 for c in runs)
+    assert all("period" not in c.overlay["sms"] for c in lift.conditions(lift.Size(1, [6], 1, 2, (0.5,), 1)))
+    assert lift.stop_after(65, 32) - lift.stop_after(64, 32) == 32
+    assert lift.stop_after(6, 32) > 0  # with this unit a stop said after the start can still be aimed at 6 units

@@ -143,13 +143,14 @@ def _experiment(args: argparse.Namespace) -> int:
     if args.name == "priming":
         pacings = None if args.pacing in (None, "both") else (args.pacing,)
         return priming.main(out, args.quick, args.seed, args.port, args.replot, args.trials, args.control_trials,
-                            args.rate, pacings, not args.no_ablations)
+                            args.rate, pacings, not args.no_ablations, args.fresh)
     if args.name == "lift":
         return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions, args.jobs,
-                         args.unit or lift.UNIT)
+                         args.unit or lift.UNIT, args.fresh)
     if args.name == "push":
-        return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs, args.layout)
-    return grip.main(out, args.quick, args.seed, args.port, args.replot)
+        return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs, args.layout,
+                         args.fresh)
+    return grip.main(out, args.quick, args.seed, args.port, args.replot, args.fresh)
 
 
 def _params(args: argparse.Namespace) -> int:
@@ -260,6 +261,12 @@ def parser() -> argparse.ArgumentParser:
     experiment.add_argument("--seed", type=int, default=0)
     experiment.add_argument("--port", type=int, default=7600, help="first Zenoh port of the runs")
     experiment.add_argument("--replot", action="store_true", help="draw the figures again from the recordings")
+    experiment.add_argument(
+        "--fresh",
+        action="store_true",
+        help="run every condition again (by default a condition already run to its end in --out, declared the same, "
+        "is kept: an interrupted experiment resumes)",
+    )
     experiment.add_argument("--blocks", type=_positive, help="lift: Fig. 19's blocks of 60 lifts (default 40, quick 1)")
     experiment.add_argument(
         "--repetitions", type=_positive, help="lift: Fig. 20's sequences per switching rate (default 25; --quick 2)"

@@ -388,11 +388,11 @@ def _yes(p: dict[str, bool]) -> str:
     return ", ".join(f"{k}={'yes' if v else 'no'}" for k, v in p.items())
 
 
-def main(out: Path, quick: bool, seed: int = 0, port: int = 7600, replot: bool = False) -> int:
+def main(out: Path, quick: bool, seed: int = 0, port: int = 7600, replot: bool = False, fresh: bool = False) -> int:
     """Run the grip experiment (or, with replot, reuse its recordings) and write its outputs into `out`."""
     size = QUICK if quick else FULL
     todo = conditions(size, seed)
-    runs = runs_for(todo, out, port, replot)
+    runs = runs_for(todo, out, port, replot, resume=not fresh)
     summary = analyse(runs, out, size.consecutive)
     print(table(summary))
     print(f"figures, CSV, recordings and summary in {out}")

@@ -575,12 +575,13 @@ def main(
     repetitions: int | None = None,
     jobs: int = 1,
     unit: int = UNIT,
+    fresh: bool = False,
 ) -> int:
     """Run the lift experiments (or, with replot, reuse their recordings) and write their outputs into `out`."""
     size = QUICK if quick else FULL
     size = replace(size, blocks=blocks or size.blocks, repetitions=repetitions or size.repetitions, unit=unit)
     todo = conditions(size, seed)
-    runs = runs_for(todo, out, port, replot, jobs)
+    runs = runs_for(todo, out, port, replot, jobs, resume=not fresh)
     summary = analyse(runs, out, unit)
     print(table(summary))
     print(f"figures, CSV, recordings and summary in {out}")

@@ -780,6 +780,7 @@ def main(
     rate: float | None = None,
     pacings: tuple[str, ...] | None = None,
     ablations: bool = True,
+    fresh: bool = False,
 ) -> int:
     """Run the priming experiment (resuming an interrupted one; with replot, reuse its recordings)."""
     size = QUICK if quick else FULL
@@ -788,7 +789,7 @@ def main(
     runs = {}
     for pacing in size.pacings:
         print(f"-- {pacing} pacing: {len(size.blanks) * 2} configurations", flush=True)
-        latest = runs_for(conditions(size, pacing, seed), out / pacing, port, replot, resume=True)
+        latest = runs_for(conditions(size, pacing, seed), out / pacing, port, replot, resume=not fresh)
         runs[pacing] = list(latest)
         for k in range(1, RERUNS + 1) if pacing == "realtime" else ():
             again = _past_the_bound(latest, k, seed, size.rate)
@@ -805,7 +806,7 @@ def main(
         print(f"-- ablation {name} (lockstep): {len(size.blanks) * 2} configurations", flush=True)
         sets = [condition(c, b, size.control_trials, "lockstep", seed, ablation=name)
                 for c in (True, False) for b in size.blanks]
-        ablated[name] = runs_for(sets, out / f"ablation_{name}", port, replot, resume=True)
+        ablated[name] = runs_for(sets, out / f"ablation_{name}", port, replot, resume=not fresh)
     summary = analyse(runs, out, size, ablated)
     print(text(summary))
     print(f"figures, CSV, recordings and summary in {out}")

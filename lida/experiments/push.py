@@ -406,6 +406,7 @@ def main(
     seeds: int | None = None,
     jobs: int = 1,
     layouts: list[str] | None = None,
+    fresh: bool = False,
 ) -> int:
     """Run the push experiment (or, with replot, reuse its recordings) and write its outputs into `out`."""
     size = QUICK if quick else FULL
@@ -419,7 +420,7 @@ def main(
     todo = conditions(size, seed)
     print(f"{len(todo)} runs: {len(size.layouts)} layouts x {len(READINGS)} readings x {len(CONDITIONS)} conditions "
           f"x {size.seeds} seeds, {size.trials} trials of {size.steps} steps each", flush=True)
-    runs = runs_for(todo, out, port, replot, jobs)
+    runs = runs_for(todo, out, port, replot, jobs, resume=not fresh)
     summary = analyse(runs, out, size)
     print(text(summary))
     print(f"figures, CSV, recordings and summary in {out}")

@@ -195,8 +195,12 @@ def recorded(conditions: list[Condition], out: Path) -> list[Run]:
 
 
 def runs_for(
-    conditions: list[Condition], out: Path, port: int, replot: bool, jobs: int = 1, resume: bool = False
+    conditions: list[Condition], out: Path, port: int, replot: bool, jobs: int = 1, resume: bool = True
 ) -> list[Run]:
-    """The experiment's runs: run now (into `out`), or with replot those an earlier call recorded there."""
+    """The experiment's runs: run now (into `out`), or with replot those an earlier call recorded there.
+
+    An interrupted experiment resumes by default: a condition whose run went to its last tick, declared
+    the same, is not run again (``lida experiment --fresh`` runs every one).
+    """
     out.mkdir(parents=True, exist_ok=True)
     return recorded(conditions, out) if replot else run_all(conditions, out, port, jobs, resume)

@@ -1,4 +1,4 @@
-"""The README's commands for seeing a run, run as written (but for the paths) on one real recording."""
+"""The commands of README.md's "Seeing what the mind did" (docs/seeing.md), run as written (but for the paths) on one real recording."""
 
 from __future__ import annotations
 

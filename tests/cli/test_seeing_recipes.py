@@ -1,4 +1,6 @@
-"""The commands of README.md's "Seeing what the mind did" (docs/seeing.md), run as written (but for the paths) on one real recording."""
+"""The commands of README.md's "Seeing what the mind did" (docs/seeing.md), run as written on one recording.
+
+But for the paths: the recording is a real run's in a temporary folder."""
 
 from __future__ import annotations
 

@@ -127,7 +127,9 @@ def _rate(text: str) -> float:
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    from .experiments import grip, lift, priming, push
+    from .experiments import grip, lift, priming, progress, push
+
+    progress.QUIET = args.quiet
 
     out = Path(args.out or f"out/{args.name}{'-quick' if args.quick else ''}")
     if args.name != "lift" and (args.blocks is not None or args.repetitions is not None or args.unit is not None):
@@ -261,6 +263,9 @@ def parser() -> argparse.ArgumentParser:
     experiment.add_argument("--seed", type=int, default=0)
     experiment.add_argument("--port", type=int, default=7600, help="first Zenoh port of the runs")
     experiment.add_argument("--replot", action="store_true", help="draw the figures again from the recordings")
+    experiment.add_argument(
+        "--quiet", action="store_true", help="no progress (a bar and an ETA on a terminal, a line per run otherwise)"
+    )
     experiment.add_argument(
         "--fresh",
         action="store_true",

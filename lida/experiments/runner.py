@@ -24,6 +24,9 @@ import tomli_w
 from recorder.reader import finished
 from services.runtime.paths import ROOT
 
+from . import progress as progress_module
+from .progress import Progress
+
 ATTEMPTS = 2  # runs of a condition whose recording the recorder could not finish in time
 
 
@@ -103,7 +106,8 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
             return Run(condition, recording, time.monotonic() - start, proc.returncode)
         # honcho kills a process 5 s after SIGTERM: on a loaded machine the recorder may not have written
         # its backlog by then. The run is seeded (and in lockstep deterministic), so it is run again.
-        print(f"(the recorder did not finish {recording.name}: running it again)", end=" ", flush=True)
+        if not progress_module.QUIET:
+            print(f"(the recorder did not finish {recording.name}: running it again)", flush=True)
     raise RunFailed(f"condition {condition.name}: the recording was left unfinished {ATTEMPTS} times; see {log}")
 
 
@@ -117,19 +121,18 @@ def run_all(
     """
     conditions = list(conditions)
     done = {c.name: r for c, r in zip(conditions, _finished_runs(conditions, out), strict=True) if r} if resume else {}
-    if done:
+    if done and not progress_module.QUIET:
         print(f"{len(done)} of {len(conditions)} conditions already run in {out}: not run again", flush=True)
     todo = [c for c in conditions if c.name not in done]
+    progress = Progress(len(todo))
     if jobs > 1:
-        ran = {r.condition.name: r for r in _run_parallel(todo, out, port, jobs)}
+        ran = {r.condition.name: r for r in _run_parallel(todo, out, port, jobs, progress)}
         return [done.get(c.name) or ran[c.name] for c in conditions]
-    started = time.monotonic()
-    for index, condition in enumerate(todo, 1):
-        print(f"[{index}/{len(todo)}] {condition.name} ({condition.ticks} ticks) ...", end=" ", flush=True)
+    for condition in todo:
+        progress.starting(condition.name, condition.ticks)
         run = run_condition(condition, out, port)
         done[condition.name] = run
-        left = (time.monotonic() - started) / index * (len(todo) - index)
-        print(f"{run.seconds:.1f} s (about {left:.0f} s to go)", flush=True)
+        progress.finished(condition.name, condition.ticks, run.seconds)
     return [done[c.name] for c in conditions]
 
 
@@ -156,27 +159,23 @@ def _finished_runs(conditions: list[Condition], out: Path) -> list[Run | None]:
 PORTS_PER_JOB = 20  # a mind's processes take a few ports from its base (LIDA_ZENOH_PORT)
 
 
-def _run_parallel(conditions: list[Condition], out: Path, port: int, jobs: int) -> list[Run]:
+def _run_parallel(conditions: list[Condition], out: Path, port: int, jobs: int, progress: Progress) -> list[Run]:
     """Several minds at once: lockstep minds wait on each other's messages, so two share two cores well."""
     free: queue.Queue[int] = queue.Queue()
     for k in range(jobs):
         free.put(port + k * PORTS_PER_JOB)
-    started = time.monotonic()
-    done = 0
     lock = threading.Lock()
 
     def one(condition: Condition) -> Run:
-        nonlocal done
         base = free.get()
+        with lock:
+            progress.starting(condition.name, condition.ticks)
         try:
             run = run_condition(condition, out, base)
         finally:
             free.put(base)
         with lock:
-            done += 1
-            left = (time.monotonic() - started) / done * (len(conditions) - done)
-            print(f"[{done}/{len(conditions)}] {condition.name} ({condition.ticks} ticks): {run.seconds:.1f} s "
-                  f"(about {left:.0f} s to go)", flush=True)
+            progress.finished(condition.name, condition.ticks, run.seconds)
         return run
 
     with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:

@@ -149,9 +149,10 @@ def plot_push(trace: Trace, push: Push, title: str, path: Path, margin: int = 30
     side.axvspan(push.start, push.end, color="0.9", zorder=-1)
     side.set_xlabel("tick")
     side.set_ylabel("boxes' movement in the step (mm)")
-    for name, colour in colours.items():
-        side.bar([], [], color=colour, label=name)
-    side.legend(fontsize=7, title="command out", title_fontsize=7)
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color=colour, label=name) for name, colour in colours.items()]
+    side.legend(handles=handles, fontsize=7, title="command out", title_fontsize=7)
     side.set_title(f"trial {push.trial}: {push.distance * 1000:.0f} mm from tick {push.start} to {push.end}",
                    fontsize=8)
     fig.suptitle(title, fontsize=9)

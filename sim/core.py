@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from services.runtime.core import Core, ModuleParams
@@ -105,7 +106,7 @@ class SimParams(ModuleParams):
     period/phase (from ModuleParams) stay 1/0: the physics steps every tick.
     """
 
-    world: str = "grip.xml"  # MJCF file in sim/worlds (grip, grip_pedestal, grip_barrier, grip_small, ...)
+    world: str = "grip.xml"  # MJCF file in sim/worlds (grip, grip_pedestal, ...), or one beside the declaration
     sensing_period: int = 10  # ticks between sensor frames
     home: HomePose = HomePose()  # the pose the arm starts in
     objects: ObjectOverrides = ObjectOverrides()  # changes to the target object
@@ -126,7 +127,9 @@ class SimParams(ModuleParams):
             raise ValueError(f"sensing_period: expected an integer >= 1, got {self.sensing_period}")
         if not (WORLDS_DIR / self.world).is_file():
             known = ", ".join(sorted(WORLD_VARIANTS.values()))
-            raise ValueError(f"world: expected a file in sim/worlds ({known}), got {self.world!r}")
+            raise ValueError(
+                f"world: expected a file in sim/worlds ({known}) or beside the declaration, got {self.world!r}"
+            )
         self.home.check()
         self.objects.check()
         self.sensors.check()
@@ -150,7 +153,9 @@ class SimParams(ModuleParams):
             raise ValueError(f"robot: expected one of {', '.join(ROBOTS)}, got {self.robot!r}")
         own = ROBOT_WORLDS.get(self.robot)
         others = [w for worlds in ROBOT_WORLDS.values() for w in worlds]
-        fits = self.world in own if own is not None else self.world not in others
+        # A user's world (a path beside its declaration) is the declared robot's: only sim/worlds' are known.
+        shipped = not Path(self.world).is_absolute()
+        fits = not shipped or (self.world in own if own is not None else self.world not in others)
         if not fits:
             expected = ", ".join(own) if own is not None else "a grip world (not " + ", ".join(others) + ")"
             raise ValueError(f"world: expected {expected} for robot {self.robot!r}, got {self.world!r}")

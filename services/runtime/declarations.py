@@ -36,6 +36,7 @@ def read(path: Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
         raise DeclarationError(f"{path}: no such declaration file") from None
     except tomllib.TOMLDecodeError as exc:
         raise DeclarationError(f"{path}: not valid TOML: {exc}") from None
+    _world_beside(raw, path)
     base_name = raw.get("agent", {}).get("extends") if isinstance(raw.get("agent"), dict) else None
     if base_name is None:
         return raw
@@ -47,6 +48,19 @@ def read(path: Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     if base_path in (*_seen, path):
         raise DeclarationError(f"{path}: agent.extends: {base_name!r} extends itself in a cycle")
     return overlay(read(base_path, (*_seen, path)), raw)
+
+
+def _world_beside(raw: dict[str, Any], path: Path) -> None:
+    """A declaration outside the checkout may name a world file beside it: `sim.world` becomes its full path.
+
+    A name with no such file beside the declaration stays a world of sim/worlds (the shipped ones).
+    """
+    sim = raw.get("sim")
+    world = sim.get("world") if isinstance(sim, dict) else None
+    if isinstance(world, str) and path.parent.resolve() != SCENARIOS.resolve():
+        beside = path.parent / world
+        if beside.is_file():
+            sim["world"] = str(beside.resolve())
 
 
 def overlay(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:

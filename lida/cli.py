@@ -182,7 +182,7 @@ def _export(args: argparse.Namespace) -> int:
     if args.foxglove:
         from recorder.foxglove import to_foxglove
 
-        to_foxglove(Path(args.file), Path(args.foxglove))
+        to_foxglove(Path(args.file), Path(args.foxglove), runtime=args.all)
         print(f"wrote {args.foxglove}")
     if not (args.json or args.csv or args.foxglove):
         print("lida export: say --json OUT.mcap, --csv FOLDER and/or --foxglove OUT.mcap", file=sys.stderr)
@@ -317,6 +317,9 @@ def parser() -> argparse.ArgumentParser:
     export.add_argument("--json", metavar="OUT.mcap")
     export.add_argument("--csv", metavar="FOLDER")
     export.add_argument("--foxglove", metavar="OUT.mcap", help="for Foxglove with no set-up: 3D scene, plots, JSON")
+    export.add_argument(
+        "--all", action="store_true", help="with --foxglove: the modules' manifest, watermark and health channels too"
+    )
     export.set_defaults(func=_export)
     mend = sub.add_parser("recover", help="mend a recording cut short (killed recorder) into a finished file")
     mend.add_argument("file")

@@ -49,6 +49,7 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-scene", action="store_true", help="no /scene (no MuJoCo world loaded)")
     p.add_argument("--period", type=int, default=fx.SCENE_PERIOD_TICKS, help="ticks between /scene updates")
+    p.add_argument("--all", action="store_true", help="the modules' manifest, watermark and health channels too")
     return p
 
 
@@ -74,8 +75,15 @@ def open_listening_session(settings: Settings) -> zenoh.Session:
 class Bridge:
     """Zenoh samples in, Foxglove channels out (created the first time a topic is seen)."""
 
-    def __init__(self, context: foxglove.Context, pose: Callable[[dict[str, Any]], list[Any]] | None, period: int):
+    def __init__(
+        self,
+        context: foxglove.Context,
+        pose: Callable[[dict[str, Any]], list[Any]] | None,
+        period: int,
+        runtime: bool = False,
+    ):
         self.context = context
+        self.runtime = runtime  # forward the modules' manifest, watermark and health channels too
         self.scene = fx.SceneSampler(pose, period)
         self.channels: dict[str, Any] = {}
         self.lock = threading.Lock()  # zenoh calls back from its own threads; MuJoCo's pose is not reentrant
@@ -97,6 +105,8 @@ class Bridge:
                 self.forward(each)
 
     def forward(self, message: Message) -> None:
+        if not self.runtime and fx.is_runtime(message.key):
+            return
         tick = message.tick
         self._json(message.key, message.schema).log(to_json(message.to_wire()), log_time=fx.ns(tick))
         self._count(message.key)
@@ -158,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     stop = _stop_on_signals()
     context = foxglove.Context()
-    bridge = Bridge(context, pose, args.period)
+    bridge = Bridge(context, pose, args.period, args.all)
     session = open_listening_session(settings)
     try:
         server = foxglove.start_server(name=f"lida {settings.agent}", host=args.host, port=args.port, context=context)

@@ -243,6 +243,16 @@ def plot(message: Message) -> tuple[str, dict[str, float]] | None:
     return f"{PLOTS}/{name}", {"tick": float(message.tick), **values}
 
 
+#: The runtime's own channels: how the modules pace and watch each other, not what the mind does. They
+#: clutter the app's topic list, so the export and the bridge leave them out unless asked (``--all``).
+RUNTIME_CHANNELS = ("manifest", "watermark", "health")
+
+
+def is_runtime(topic: str) -> bool:
+    """True for a module's manifest, watermark or health channel."""
+    return topic.rsplit("/", 1)[-1] in RUNTIME_CHANNELS
+
+
 def is_truth(message: Message) -> bool:
     return message.schema == "ground_truth" and isinstance(message.body, dict)
 
@@ -331,8 +341,9 @@ def _pose_or_none(src: PathLike) -> Callable[[dict[str, Any]], list[Any]] | None
         return None
 
 
-def _copy(src: PathLike, out: _Out, scene: SceneSampler) -> None:
-    """Every record of `src` into `out`: schemas, channels and messages as JSON, metadata; and what they give."""
+def _copy(src: PathLike, out: _Out, scene: SceneSampler, runtime: bool = False) -> None:
+    """Every record of `src` into `out` (the runtime's channels only if `runtime`): schemas, channels and
+    messages as JSON, metadata; and what they give."""
     channels: dict[int, Channel] = {}
     schema_ids: dict[int, int] = {0: 0}
     for record in records(src):
@@ -340,23 +351,27 @@ def _copy(src: PathLike, out: _Out, scene: SceneSampler) -> None:
             schema_ids[record.id] = out.schema(record.name, record.encoding, record.data)
         elif isinstance(record, Channel):
             channels[record.id] = record
-            out.channel(record.topic, "json", schema_ids.get(record.schema_id, 0), dict(record.metadata))
+            if runtime or not is_runtime(record.topic):
+                out.channel(record.topic, "json", schema_ids.get(record.schema_id, 0), dict(record.metadata))
         elif isinstance(record, Metadata):
             out.writer.add_metadata(record.name, dict(record.metadata))
         elif isinstance(record, McapMessage):
             channel = channels[record.channel_id]
+            if not runtime and is_runtime(channel.topic):
+                continue
             message = decode_message(channel, record.data)
             out.add(channel.topic, message.tick, to_json(message.to_wire()), record.sequence)
             derived(message, scene, out)
 
 
 def to_foxglove(
-    src: PathLike, dst: PathLike, *, scene: bool = True, period: int = SCENE_PERIOD_TICKS
+    src: PathLike, dst: PathLike, *, scene: bool = True, period: int = SCENE_PERIOD_TICKS, runtime: bool = False
 ) -> dict[str, int]:
     """Write `dst` for Foxglove from the recording `src`; messages written per topic.
 
     `scene=False` leaves out /scene (no MuJoCo world needed); /tf and /plots come anyway. So does
     a recording whose world cannot be known (no declaration in its metadata), with a warning.
+    `runtime=True` keeps the modules' manifest, watermark and health channels too.
     """
     Path(dst).parent.mkdir(parents=True, exist_ok=True)
     pose = _pose_or_none(src) if scene else None
@@ -364,6 +379,6 @@ def to_foxglove(
         writer = Writer(file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         writer.start(profile="", library=LIBRARY)
         out = _Out(writer)
-        _copy(src, out, SceneSampler(pose, period))
+        _copy(src, out, SceneSampler(pose, period), runtime)
         writer.finish()
     return dict(out.counts)

@@ -22,6 +22,7 @@ import pytest
 import websockets
 import zenoh
 
+from recorder.foxglove import is_runtime
 from services.runtime.settings import from_env
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import config
@@ -136,6 +137,7 @@ def test_a_websocket_client_receives_the_scene_and_the_cognitive_channels(tmp_pa
         want = {"/scene", "lida/a1/sim/truth", "lida/a1/global_workspace/broadcast"}
         got = asyncio.run(receive(f"ws://127.0.0.1:{port}", want, timeout=60))
         assert want <= set(got), (sorted(got), (tmp_path / "bridge.log").read_text()[-2000:])
+        assert not any(is_runtime(t) for t in got), sorted(got)  # manifests, watermarks, health: only with --all
         assert listening_ports(bridge.pid) == {port}
         tokens = alive_tokens(env)
         assert tokens and not any("foxglove" in t for t in tokens), tokens

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
+from recorder.foxglove import is_runtime
 from recorder.reader import read
 from tests.e2e.conftest import run_mind
 from tests.support.procs import ROOT
@@ -47,7 +48,8 @@ def test_lida_export_foxglove_writes_the_scene_and_every_channel(recording, tmp_
     with open(out, "rb") as f:
         topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
     assert {"/scene", "/tf", "/plots/arm"} <= topics
-    assert {r.topic for r in read(recording)} <= topics
+    assert {r.topic for r in read(recording) if not is_runtime(r.topic)} <= topics
+    assert not any(is_runtime(t) for t in topics)  # the runtime's channels only with --all
 
 
 def test_lida_render_draws_a_gif(recording, tmp_path):

@@ -19,7 +19,7 @@ import pytest
 from mcap.reader import make_reader
 
 from recorder import RecordingWriter
-from recorder.foxglove import SCENE_TOPIC, TF_TOPIC, primitives, scene_update, to_foxglove
+from recorder.foxglove import SCENE_TOPIC, TF_TOPIC, is_runtime, primitives, scene_update, to_foxglove
 from recorder.reader import read
 from recorder.scene import Geom
 from recorder.writer import NS_PER_TICK
@@ -244,8 +244,9 @@ def test_every_message_fits_its_schema_and_is_on_the_simulated_clock(exported) -
     summary, rows = read_export(out)
     assert summary is not None and summary.statistics.message_count == len(rows) == sum(counts.values())
     topics = Counter(channel.topic for _, channel, _ in rows)
-    recorded = Counter(rec.topic for rec in read(recording))
+    recorded = Counter(rec.topic for rec in read(recording) if not is_runtime(rec.topic))
     assert {t: topics[t] for t in recorded} == dict(recorded)  # every recorded message, as JSON
+    assert not any(is_runtime(t) for t in topics)  # but the runtime's manifests, watermarks and health
     assert {"/scene", "/tf", "/plots/arm", "/plots/broadcast", "/plots/behavior"} <= set(topics)
     for topic, log_time, value in decoded(rows):
         if topic in recorded or topic.startswith("/plots/"):
@@ -285,3 +286,13 @@ def test_plots_carry_the_aperture_and_the_activations(exported) -> None:
     broadcasts = [v for topic, v in plots if topic == "/plots/broadcast"]
     assert broadcasts and all(0 <= v["activation"] <= 1 for v in broadcasts)
     assert [v["activation"] for topic, v in plots if topic == "/plots/behavior"]
+
+
+@pytest.mark.e2e
+def test_with_all_the_runtime_channels_come_too(exported, tmp_path) -> None:
+    recording = exported[0]
+    counts = to_foxglove(recording, tmp_path / "all.mcap", scene=False, runtime=True)
+    recorded = Counter(rec.topic for rec in read(recording))
+    runtime = {t for t in recorded if is_runtime(t)}
+    assert {t.rsplit("/", 1)[-1] for t in runtime} == {"manifest", "watermark", "health"}
+    assert {t: counts[t] for t in recorded} == dict(recorded)

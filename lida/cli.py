@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -127,9 +128,17 @@ def _rate(text: str) -> float:
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    from .experiments import grip, lift, priming, progress, push
+    from .experiments import grip, lift, priming, progress, push, runner
 
     progress.QUIET = args.quiet
+
+    def stop(signum: int, _frame: object) -> None:
+        """Ctrl-C or SIGTERM: the minds it started stop with it (each runs in a process group of its own)."""
+        runner.stop_minds()
+        raise SystemExit(128 + signum)
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, stop)
 
     out = Path(args.out or f"out/{args.name}{'-quick' if args.quick else ''}")
     if args.name != "lift" and (args.blocks is not None or args.repetitions is not None or args.unit is not None):

@@ -8,8 +8,10 @@ output folder next to its recording and log, so every figure can be traced to it
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import os
 import queue
+import signal
 import subprocess
 import sys
 import threading
@@ -98,7 +100,7 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
     start = time.monotonic()
     for attempt in range(1, ATTEMPTS + 1):
         with open(log, "ab" if attempt > 1 else "wb") as out_log:
-            proc = subprocess.run([str(lida), "run"], env=env, cwd=ROOT, stdout=out_log, stderr=subprocess.STDOUT)
+            proc = _run_mind([str(lida), "run"], env, out_log)
         if proc.returncode != 0 or not recording.is_file():
             raise RunFailed(f"condition {condition.name} failed (exit {proc.returncode}); see {log}")
         if finished(recording):
@@ -134,6 +136,47 @@ def run_all(
         done[condition.name] = run
         progress.finished(condition.name, condition.ticks, run.seconds)
     return [done[c.name] for c in conditions]
+
+
+#: The minds running now, each in a process group of its own (so that one stopped stops whole).
+_MINDS: set[subprocess.Popen] = set()
+_MINDS_LOCK = threading.Lock()
+_STOPPING = threading.Event()  # set by stop_minds: no new mind starts
+
+
+def _run_mind(args: list[str], env: dict[str, str], log: Any) -> subprocess.CompletedProcess:
+    """`lida run` to its end, in its own process group: `stop_minds` can stop it and everything it started."""
+    with _MINDS_LOCK:
+        if _STOPPING.is_set():
+            raise RunFailed("the experiment is stopping: no new mind starts")
+        proc = subprocess.Popen(args, env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        _MINDS.add(proc)
+    try:
+        return subprocess.CompletedProcess(args, proc.wait())
+    finally:
+        with _MINDS_LOCK:
+            _MINDS.discard(proc)
+
+
+def stop_minds(grace: float = 15.0) -> None:
+    """Stop every running mind: SIGTERM to its process group, SIGKILL after `grace` seconds.
+
+    An experiment stopped by a signal calls it, so that no honcho or module outlives it (they would go on
+    running with no one to read their results).
+    """
+    with _MINDS_LOCK:
+        _STOPPING.set()
+        minds = list(_MINDS)
+    for proc in minds:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+    deadline = time.monotonic() + grace
+    for proc in minds:
+        try:
+            proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
 
 
 def _ran_to_the_end(recording: Path) -> Path:

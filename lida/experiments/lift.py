@@ -73,11 +73,15 @@ class Size:
     building: int  # lifts that build the memory before the heavy one
     rates: tuple[float, ...] = RATES
     causes: int = 20  # lifts of the believed mass per cause of the overestimation (lift_causes)
+    cause_set: tuple[str, ...] = tuple(lift_causes.CAUSES)  # which models are run (lift_causes.CAUSES)
     unit: int = UNIT  # ticks per time unit: the SMS's step
 
 
 FULL = Size(blocks=40, durations=DURATIONS, repetitions=25, building=30)
-QUICK = Size(blocks=1, durations=list(range(6, 66, 6)), repetitions=2, building=8, rates=(0.9, 0.1), causes=2)
+QUICK = Size(
+    blocks=1, durations=list(range(6, 66, 6)), repetitions=2, building=8, rates=(0.9, 0.1), causes=2,
+    cause_set=("chapter", "all"),
+)
 
 
 # ----------------------------------------------------------------------------- the experimenter's schedules
@@ -133,7 +137,9 @@ def conditions(size: Size, seed: int = 0) -> list[Condition]:
         runs.append(Condition(name, _variant(kind, [HEAVY], stops, size.unit), _ticks(stops), seed + 2000, "lift"))
     if size.causes:  # beyond the text: what each omission of the internal model adds to the error
         ticks = _ticks([last] * size.causes)
-        runs.extend(lift_causes.conditions(size.causes, last, TAIL, ticks, seed, BELIEVED, _sms_step(size.unit)))
+        runs.extend(
+            lift_causes.conditions(size.causes, last, TAIL, ticks, seed, BELIEVED, _sms_step(size.unit), size.cause_set)
+        )
     return runs
 
 

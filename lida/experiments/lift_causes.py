@@ -71,14 +71,21 @@ def overlay(
 
 
 def conditions(
-    lifts: int, stop: int, tail: int, ticks: int, seed: int, mass: float, sms: dict[str, Any] | None = None
+    lifts: int,
+    stop: int,
+    tail: int,
+    ticks: int,
+    seed: int,
+    mass: float,
+    sms: dict[str, Any] | None = None,
+    causes: tuple[str, ...] = tuple(CAUSES),
 ) -> list[Condition]:
     """One run per cause, `lifts` lifts of the believed mass, each stopped `stop` ticks after its start."""
     servos = world_servos()
     lift = {"enabled": True, "stops": [stop] * lifts, "stop_duration": 150, "tail": tail}
     return [
         Condition(f"cause_{cause}", overlay(cause, servos, [mass], lift, sms), ticks, seed + 3000, "lift")
-        for cause in CAUSES
+        for cause in causes
     ]
 
 

@@ -93,4 +93,6 @@ def test_the_lift_experiment_runs_at_a_reduced_size_and_keeps_the_chapter_s_dire
     assert high["last_mm"] >= 0.9 * high["peak_mm"]  # at 90 % it rises without the later decline
     none, kalman = f20["none"], f20["kalman"]
     assert none["last_mm"] > 2 * kalman["last_mm"] > 0  # dead reckoning drifts; the correction bounds it
+    causes = summary["causes"]  # the internal model given the world's inertia, damping and tilt errs less
+    assert 0 < causes["all"]["mean_mm"] < causes["chapter"]["mean_mm"] and causes["all"]["share"] > 0
     assert lida_experiment("lift", out, "--replot") == summary

@@ -90,15 +90,18 @@ def test_the_readme_recipe_records_its_own_reference(tmp_path):
     assert again.returncode == 0 and "recording the reference" not in again.stderr
 
 
-@pytest.mark.parametrize(("fault", "said"), [
-    ("bare-health", 'sensory_memory/health seq 0 (tick'),
-    ("bare-health", 'body: "tick_lag" is a required property'),
-    ("bad-manifest", 'body/consumed/0/inputs/0: "seq" is a required property'),
+@pytest.mark.parametrize(("fault", "said", "pacing"), [
+    ("bare-health", 'sensory_memory/health seq 0 (tick', "realtime"),
+    ("bare-health", 'body: "tick_lag" is a required property', "realtime"),
+    ("bad-manifest", 'body/consumed/0/inputs/0: "seq" is a required property', "realtime"),
+    ("bad-watermark", '"through" is a required property', "lockstep"),
 ])
-def test_a_candidates_malformed_runtime_messages_are_named_never_a_traceback(fault, said, grip_reference, tmp_path):
-    """A conformance tool reports a candidate's malformed health or manifest; it must not crash on one."""
+def test_a_candidates_malformed_runtime_messages_are_named_never_a_traceback(
+    fault, said, pacing, grip_reference, tmp_path
+):
+    """A conformance tool reports a candidate's malformed health, manifest or watermark; it must not crash on one."""
     done = conformance("sensory_memory", grip_reference, tmp_path, sys.executable, "-m",
-                       "tests.support.broken_module", "sensory_memory", fault, pacing="realtime")
+                       "tests.support.broken_module", "sensory_memory", fault, pacing=pacing)
     assert done.returncode == 1, done.stdout + done.stderr
     assert "Traceback" not in done.stdout + done.stderr, done.stdout + done.stderr
     assert "does not conform" in done.stdout

@@ -28,6 +28,7 @@ FAULTS = {
     "bare-health": "its health messages lack tick_lag (required)",
     "health-without-skipped": "its health messages lack skipped (optional: not a fault)",
     "bad-manifest": "a consumed entry of its step messages lacks its seq",
+    "bad-watermark": "its third promise (the watermark, lockstep) lacks through",
 }
 
 
@@ -49,6 +50,8 @@ class BrokenShell(Shell):
                     del body["promise"]
                     if not body["out"]:
                         return
+                if self.fault == "bad-watermark" and self._promises_published == 3:
+                    body["promise"] = {k: v for k, v in body["promise"].items() if k != "through"}
             self._skip_a_seq(body["out"])
             if self.fault == "late-output" and body["out"]:
                 tick += 1

@@ -6,7 +6,9 @@ processes in lockstep (ticks per second) beside the same cores stepped in one pr
 without Zenoh (with each core's cost per step), and their ratio; the whole mind in
 realtime: CPU of all processes per simulated second at LIDA_RATE=1, and every module's
 largest tick lag at LIDA_RATE=5. `--reliability N` runs the realtime grip N times (seeds
-1..N, optionally beside a CPU-bound process) and counts the lifts. Start-up is excluded
+1..N, optionally beside a CPU-bound process) and counts the lifts; `--recordings N` runs
+`lida run` N times in each pacing beside a CPU-bound process and counts the recordings left
+finished, recovered or lost (`lida.survival`). Start-up is excluded
 from every figure: CPU and time are counted from the first sensor frame to the last.
 """
 
@@ -359,6 +361,12 @@ def main(args: argparse.Namespace) -> int:
     report: dict[str, Any] = {}
     if args.reliability:
         return _main_reliability(args, report)
+    if args.recordings:
+        from .survival import survival  # noqa: PLC0415 - its own command
+
+        report["recordings"] = survival(args.recordings, args.recordings_ticks)
+        _write(args, report)
+        return 0
     print(f"one-hop latency over Zenoh on loopback ({args.messages} messages, encode+decode+validate included)")
     lat = report["latency"] = latency(args.messages)
     print(f"  p50 {lat['p50_us']:.0f} us   p99 {lat['p99_us']:.0f} us   lost {lat['lost']}")

@@ -369,6 +369,10 @@ def parser() -> argparse.ArgumentParser:
         help="instead: N realtime grips (seeds 1..N) and how many lift",
     )
     bench.add_argument("--reliability-ticks", type=int, default=4000, help="ticks of each reliability run")
+    bench.add_argument("--recordings", type=int, default=0, metavar="N",
+                       help="instead: N runs of `lida run` in each pacing beside a CPU-bound process, and how many "
+                            "recordings are finished, recovered or lost")
+    bench.add_argument("--recordings-ticks", type=int, default=4000, help="ticks of each --recordings run")
     bench.add_argument("--hog", action="store_true", help="with --reliability: again beside a CPU-bound process")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     bench.add_argument("--no-native", action="store_true",

@@ -27,8 +27,8 @@ from services.runtime import declarations
 from services.runtime.paths import ROOT
 from services.runtime.settings import Settings, SettingsError, from_env
 from services.runtime.step import PROTOCOL
-from services.runtime.wiring import wiring
-from services.runtime.zenoh_session import SessionError, open_session
+from services.runtime.wiring import RECORDER, wiring
+from services.runtime.zenoh_session import Interrupted, SessionError, open_session
 
 from .writer import RecordingWriter
 
@@ -65,6 +65,50 @@ class Receiver:
     def close(self) -> None:
         """Stop receiving (drain first: what is still queued is gone after this)."""
         self._subscriber.undeclare()
+
+
+class EndWatch:
+    """When a lockstep run is over for the recorder: every module but the clock holds its done token.
+
+    Each module declares lida/<agent>/done/<module> after its last step message, so once all
+    of them are held, what is left of the run is already in the recorder's FIFO or in flight.
+    The recorder then drains, keeps listening `GRACE_S`, writes the chunk in progress and
+    declares lida/<agent>/done/recorder; the clock module exits only after that (PROTOCOL 3.2),
+    so the supervisor's stop never finds the run still unwritten.
+    """
+
+    def __init__(self, session: zenoh.Session, prefix: str, modules: Iterable[str]) -> None:
+        self._session, self._prefix = session, prefix
+        self._pending = set(modules)
+        self._lock = threading.Lock()
+        self.ended_at: float | None = None
+        self.token: zenoh.LivelinessToken | None = None
+        self._subscriber = session.liveliness().declare_subscriber(f"{prefix}/done/*", self._on_done, history=True)
+
+    def _on_done(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            with self._lock:
+                self._pending.discard(str(sample.key_expr).rsplit("/", 1)[-1])
+
+    def due(self, now: float) -> bool:
+        """True once, when the modules are done and the grace after it has passed."""
+        if self.token is not None:
+            return False
+        with self._lock:
+            if self._pending:
+                return False
+        if self.ended_at is None:
+            self.ended_at = now
+        return now - self.ended_at >= GRACE_S
+
+    def declare(self) -> None:
+        """The run is written: the clock module may end it."""
+        self.token = self._session.liveliness().declare_token(f"{self._prefix}/done/{RECORDER}")
+        self._subscriber.undeclare()
+
+    def close(self) -> None:
+        if self.token is not None:
+            self.token.undeclare()
 
 
 def pin_cpus(cpus: Iterable[int]) -> None:
@@ -139,22 +183,31 @@ def record(settings: Settings, stop: Stop) -> RecordingWriter:
     """Record until stopped; returns the closed writer (for its counts)."""
     path = settings.recording_path()
     path.parent.mkdir(parents=True, exist_ok=True)
-    names = wiring(settings.mind_path()).names + ["recorder"]
-    session = open_session(settings, "recorder", names)
-    token = None
+    mind = wiring(settings.mind_path())
+    session = open_session(settings, RECORDER, [*mind.names, RECORDER], stop.event.is_set)
+    token = end = None
     try:
         with RecordingWriter(path, run_metadata(settings)) as writer:
             log.info("recording %s/** to %s", settings.prefix, path)
             receiver = Receiver(session, f"{settings.prefix}/**")
-            token = session.liveliness().declare_token(f"{settings.prefix}/alive/recorder")
+            if settings.pacing == "lockstep":
+                end = EndWatch(session, settings.prefix, [m for m in mind.names if m != mind.clock])
+            token = session.liveliness().declare_token(f"{settings.prefix}/alive/{RECORDER}")
             while not stop.event.wait(DRAIN_S):
                 receiver.drain(writer)
                 writer.flush_if_due()
+                if end is not None and end.due(time.monotonic()):
+                    receiver.drain(writer)
+                    writer.flush()
+                    log.info("the run is written (%d messages); the clock module may end it", writer.messages)
+                    end.declare()
             log.info("%s: finishing the recording", stop.signal)
             _finish(receiver, writer)
         # The file is finished before anything of the session is let go: a supervisor that kills
         # a slow process (honcho, after 5 s) then loses nothing of the recording.
         token.undeclare()
+        if end is not None:
+            end.close()
     finally:
         session.close()
     return writer
@@ -188,6 +241,9 @@ def main() -> int:
     except SessionError as exc:
         log.error("%s", exc)
         return 2
+    except Interrupted:
+        log.info("%s before the session opened: nothing recorded", stop.signal)
+        return 0
     undecodable = sum(s.undecodable for s in writer.stats.values())
     log.info(
         "recorded %d messages on %d channels to %s: %d missing, %d dropped, %d undecodable (%s)",

@@ -21,6 +21,7 @@ from services.runtime.envelope import Message, encode
 from services.runtime.schemas import registry
 from services.runtime.settings import from_env
 from services.runtime.step import STEP
+from services.runtime.wiring import RECORDER
 from services.runtime.zenoh_session import open_session
 
 from .plan import Plan
@@ -121,8 +122,9 @@ class Wire:
             self._tokens.append(self.session.liveliness().declare_token(f"{self.plan.prefix}/alive/{name}"))
 
     def declare_done(self) -> None:
-        """Every other module has stepped its last tick (what the clock module waits for at the end)."""
-        for name in self.plan.mind.names:
+        """Every other module has stepped its last tick and the recorder written the run (what the clock waits for)."""
+        recorder = [RECORDER] if RECORDER in self.plan.mind.processes else []
+        for name in [*self.plan.mind.names, *recorder]:
             if name != self.plan.module:
                 self._tokens.append(self.session.liveliness().declare_token(f"{self.plan.prefix}/done/{name}"))
 

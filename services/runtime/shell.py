@@ -40,8 +40,8 @@ from .schemas import Registry, registry
 from .settings import Settings
 from .step import STEP, Outbox, outputs
 from .trust import Clock, ClockWatch, Trust
-from .wiring import Wiring, wiring
-from .zenoh_session import open_session
+from .wiring import RECORDER, Wiring, wiring
+from .zenoh_session import Interrupted, open_session
 
 __all__ = ["Clock", "Counters", "Shell", "subscribed_keys"]
 
@@ -84,7 +84,7 @@ class Shell:
         mind: Wiring | None = None,
         schemas: Registry | None = None,
         required: list[str] | None = None,
-        session_factory: Callable[[Settings, str, list[str]], zenoh.Session] = open_session,
+        session_factory: Callable[[Settings, str, list[str], Callable[[], bool]], zenoh.Session] = open_session,
     ) -> None:
         self.name = name
         self.core = core
@@ -125,7 +125,11 @@ class Shell:
     def run(self) -> int:
         """Open the session, run until the end tick or a signal, close. Returns an exit code."""
         self._install_signals()
-        self.session = self.session_factory(self.settings, self.name, self.mind.processes)
+        try:
+            self.session = self.session_factory(self.settings, self.name, self.mind.processes, lambda: self.stopping)
+        except Interrupted:
+            self.core.stop()
+            return 0
         try:
             self._declare()
             self._wait_for_mind()
@@ -475,26 +479,37 @@ class Shell:
         self.inbox.wake()
 
     def _wait_for_end(self) -> None:
-        """The clock module ends the run: first let every module finish its last tick.
+        """The clock module ends the run: first let every module finish its last tick, then the recorder write it.
 
         A module that has stepped its last tick holds the token lida/<agent>/done/<module>;
         the clock asks for them (with history) only now, so no watermark of the run is its concern.
+        The recorder declares lida/<agent>/done/recorder once it has written everything the
+        modules sent before their done tokens: the clock's exit is what makes honcho stop the
+        mind, so waiting for it means a recorder far behind under load is never killed mid-run.
         """
-        deadline = time.monotonic() + END_WAIT_S
         others = [m for m in self.mind.names if m != self.name]
         done_sub = self.session.liveliness().declare_subscriber(
             f"{self.settings.prefix}/done/*", self._on_done, history=True
         )
-
-        def done() -> bool:
-            return all(m in self._done for m in others) or time.monotonic() > deadline
-
-        self._wait(done)
+        self._wait_done(others, "its last tick stepped")
+        if RECORDER in self.mind.processes and RECORDER in self._alive:
+            self._wait_done([RECORDER], "the run written")
         done_sub.undeclare()
-        late = [m for m in others if m not in self._done]
-        if late:
-            self.log.warning("%s: ending before %s stepped their last tick", self.name, ", ".join(late))
         self._linger()
+
+    def _wait_done(self, modules: list[str], what: str) -> None:
+        """Pump until each of `modules` holds its done token (at most END_WAIT_S), saying for whom every few seconds."""
+        deadline = time.monotonic() + END_WAIT_S
+
+        def late() -> list[str]:
+            return [m for m in modules if m not in self._done]
+
+        def say() -> None:
+            self.log.info("%s: waiting for the done token (%s) of %s", self.name, what, ", ".join(late()))
+
+        self._wait(lambda: not late() or time.monotonic() > deadline, say)
+        if late() and not self.stopping:
+            self.log.warning("%s: ending without the done token (%s) of %s", self.name, what, ", ".join(late()))
 
     def _linger(self) -> None:
         """Keep the session up a moment so the last messages reach everyone."""

@@ -59,6 +59,10 @@ class ModuleWiring:
         return sorted({i.module for i in self.inputs})
 
 
+#: The recorder's process name (its liveliness tokens are alive/recorder and, at a lockstep run's end, done/recorder).
+RECORDER = "recorder"
+
+
 @dataclass(frozen=True)
 class Wiring:
     """The whole mind."""
@@ -70,7 +74,7 @@ class Wiring:
     @property
     def processes(self) -> list[str]:
         """Every process of the mind: its modules, then the recorder if it has one."""
-        return [*self.modules, "recorder"] if self.recorder else list(self.modules)
+        return [*self.modules, RECORDER] if self.recorder else list(self.modules)
 
     def __getitem__(self, name: str) -> ModuleWiring:
         try:

@@ -18,13 +18,23 @@ difference beyond the noise (0.75-0.87 against 0.77-0.78 CPU-s per simulated sec
 from __future__ import annotations
 
 import json
+import logging
 import os
 import random
 import socket
+import threading
+import time
+from collections.abc import Callable
 
 import zenoh
 
 from .settings import Settings
+
+log = logging.getLogger(__name__)
+
+#: How often a process still opening its session looks for a stop, and says what it waits for.
+OPEN_POLL_S = 0.1
+OPEN_SAY_S = 3.0
 
 # Zenoh's runtimes handed over to its `app` runtime (zenoh-runtime's ZENOH_RUNTIME syntax); read once,
 # when a process first opens a session.
@@ -80,11 +90,22 @@ def one_runtime() -> None:
     os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME)
 
 
-def open_session(settings: Settings, process: str, names: list[str]) -> zenoh.Session:
-    """Open this process's session; a taken port is a SessionError that says what to do."""
+class Interrupted(Exception):  # noqa: N818 - what happened, not an error
+    """A stop (SIGTERM, SIGINT) came while the session was still opening: the process ends cleanly."""
+
+
+def open_session(
+    settings: Settings, process: str, names: list[str], stopping: Callable[[], bool] = lambda: False
+) -> zenoh.Session:
+    """Open this process's session; a taken port is a SessionError that says what to do.
+
+    `stopping` is polled while Zenoh opens: a client whose router is down (or at a wrong
+    address) waits in zenoh.open without end, and a signal handler runs only when the main
+    thread is in Python, so the open runs on a thread of its own and the main thread watches.
+    """
     one_runtime()
     try:
-        return zenoh.open(config(settings, process, names))
+        return _open(config(settings, process, names), process, stopping)
     except zenoh.ZError as exc:
         if "Address already in use" not in str(exc):
             raise
@@ -94,6 +115,41 @@ def open_session(settings: Settings, process: str, names: list[str]) -> zenoh.Se
             f"give this mind its own ports with LIDA_ZENOH_PORT (the mesh takes {len(names)} from it) "
             "or its own ZENOH_CONFIG"
         ) from None
+
+
+def _open(conf: zenoh.Config, process: str, stopping: Callable[[], bool]) -> zenoh.Session:
+    """zenoh.open on a helper thread; Interrupted if `stopping()` turns true first."""
+    outcome: dict[str, object] = {}
+
+    def opening() -> None:
+        try:
+            outcome["session"] = zenoh.open(conf)
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread as it is
+            outcome["error"] = exc
+
+    worker = threading.Thread(target=opening, name=f"{process}-zenoh-open", daemon=True)
+    worker.start()
+    say_at = time.monotonic() + OPEN_SAY_S
+    while worker.is_alive():
+        worker.join(OPEN_POLL_S)
+        if stopping():
+            # The helper may stay blocked in Zenoh; as a daemon thread it does not hold the exit up.
+            raise Interrupted(f"{process}: stopped while opening its session")
+        if time.monotonic() >= say_at:
+            log.info("%s: waiting for Zenoh to connect (%s)", process, _endpoints(conf))
+            say_at = time.monotonic() + OPEN_SAY_S
+    if "error" in outcome:
+        raise outcome["error"]  # type: ignore[misc]
+    return outcome["session"]  # type: ignore[return-value]
+
+
+def _endpoints(conf: zenoh.Config) -> str:
+    """What a waiting session waits for, as a person would name it: its mode and the endpoints it connects to."""
+    try:
+        mode, endpoints = conf.get_json("mode"), conf.get_json("connect/endpoints")
+    except Exception:  # noqa: BLE001 - a config without them: say what is known
+        return "its configured endpoints"
+    return f"{json.loads(mode)} of {', '.join(json.loads(endpoints)) or 'no endpoint'}"
 
 
 def open_watcher(settings: Settings, name: str, names: list[str]) -> zenoh.Session:

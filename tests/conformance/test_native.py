@@ -7,6 +7,7 @@ Skipped, saying why, on a machine without cargo: the mind itself needs only Pyth
 from __future__ import annotations
 
 import shutil
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -15,7 +16,7 @@ import pytest
 
 from recorder.reader import finished, read
 from recorder.replay import replay
-from tests.support.procs import ROOT, free_port_base, mind_env
+from tests.support.procs import ROOT, free_port_base, mind_env, start, stop_timed, unreachable_router, wait_for_line
 
 from .conftest import LIDA, conformance
 
@@ -106,3 +107,19 @@ def test_in_lockstep_it_greets_a_returning_consumer_and_rejoins_itself(built, tm
     finally:
         mind.close()
     assert set(codes.values()) == {0}, codes
+
+
+def test_waiting_for_its_router_it_says_so_and_stops_on_a_signal(built, tmp_path):
+    """As every Python process of the mind does (tests/e2e/test_signals.py): a client whose router is down."""
+    env = mind_env(free_port_base(9), ZENOH_CONFIG=str(unreachable_router(tmp_path)), LIDA_AGENT="signals",
+                   LIDA_LOG_LEVEL="INFO")
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        proc, lines = start(f"exec {NATIVE} sensory_memory", env, tmp_path / f"native.{signum}.log")
+        try:
+            wait_for_line(lines, "waiting for Zenoh to connect (client of tcp/127.0.0.1:", 60, "sensory_memory")
+            seconds, code = stop_timed(proc, signum)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        print(f"{signal.Signals(signum).name}: stopped after {seconds:.2f} s, rc {code}")
+        assert code == 0 and seconds < 5.0

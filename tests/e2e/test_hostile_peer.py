@@ -43,7 +43,7 @@ MOTORS_BEFORE = 60
 
 
 def _pids_of(pattern: str) -> list[int]:
-    out = subprocess.run(["pgrep", "-f", pattern], capture_output=True, text=True).stdout
+    out = subprocess.run(["pgrep", "-f", "--", pattern], capture_output=True, text=True).stdout
     return [int(p) for p in out.split()]
 
 

@@ -1,4 +1,9 @@
-"""A test session that stands in for the recorder: subscribes lida/<agent>/** first, then says it is alive."""
+"""A test session that stands in for the recorder: subscribes lida/<agent>/** first, then says it is alive.
+
+It takes each message in Zenoh's callback, so it is never behind: as the recorder it also holds
+lida/<agent>/done/recorder from the start, and a lockstep mind's clock module ends at once
+when the modules are done (the real recorder declares it only once it has written the run).
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ import time
 from services.runtime import Settings, decode
 from services.runtime.envelope import Message
 from services.runtime.step import Expander
+from services.runtime.wiring import RECORDER
 from services.runtime.zenoh_session import open_session
 
 
@@ -25,6 +31,8 @@ class Listener:
         self.session = open_session(settings, name, processes)
         self._sub = self.session.declare_subscriber(f"{settings.prefix}/**", self._on)
         self._token = self.session.liveliness().declare_token(f"{settings.prefix}/alive/{name}")
+        done = name == RECORDER and settings.pacing == "lockstep"
+        self._done = self.session.liveliness().declare_token(f"{settings.prefix}/done/{name}") if done else None
 
     def _on(self, sample) -> None:  # noqa: ANN001 - zenoh.Sample
         key, payload = str(sample.key_expr), sample.payload.to_bytes()
@@ -58,6 +66,8 @@ class Listener:
         return predicate()
 
     def close(self) -> None:
+        if self._done is not None:
+            self._done.undeclare()
         self._token.undeclare()
         self._sub.undeclare()
         self.session.close()

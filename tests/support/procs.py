@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
+import socket
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 from services.runtime.zenoh_session import free_port_base  # noqa: F401 - the tests take it from here
@@ -20,6 +24,18 @@ def mind_env(port_base: int, **extra: str) -> dict[str, str]:
     env.update({"LIDA_ZENOH_PORT": str(port_base), "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(ROOT)})
     env.update(extra)
     return env
+
+
+def unreachable_router(folder: Path) -> Path:
+    """A client config (as deploy/client.json5, waiting without end) whose router is not there."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    config = folder / "client.json5"
+    endpoint = json.dumps([f"tcp/127.0.0.1:{port}"])
+    config.write_text(f'{{ mode: "client", connect: {{ endpoints: {endpoint}, timeout_ms: -1 }}, '
+                      "scouting: { multicast: { enabled: false } } }")
+    return config
 
 
 def start_module(name: str, target: str, env: dict[str, str], log: Path) -> subprocess.Popen:
@@ -77,3 +93,37 @@ def messages_so_far(recording: Path) -> int:
         return sum(1 for _ in read(recording, tolerate_truncation=True))
     except Exception:  # caught mid-write: count again on the next poll
         return 0
+
+
+def start(command: str, env: dict[str, str], log: Path) -> tuple[subprocess.Popen, list[tuple[float, str]]]:
+    """Run a Procfile line (through bash, as honcho does) in its own session; its output lines, timed, as they come."""
+    from tests.support.mind import keep_lines  # noqa: PLC0415 - mind imports this module
+
+    proc = subprocess.Popen(["bash", "-c", command], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    lines: list[tuple[float, str]] = []
+    threading.Thread(target=keep_lines, args=(proc, lines, log), daemon=True).start()
+    return proc, lines
+
+
+def wait_for_line(lines: list[tuple[float, str]], text: str, timeout: float, name: str) -> None:
+    """Until a line containing `text` has come (AssertionError with the output after `timeout`)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if any(text in line for _, line in list(lines)):
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{name} never said {text!r}:\n" + "".join(line for _, line in lines)[-2000:])
+
+
+def stop_timed(proc: subprocess.Popen, signum: int) -> tuple[float, int]:
+    """Send `signum`; (seconds until the process was gone, its exit code)."""
+    sent = time.monotonic()
+    proc.send_signal(signum)
+    try:
+        code = proc.wait(30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        return float("inf"), -9
+    return time.monotonic() - sent, code

@@ -306,7 +306,7 @@ impl Shell {
 
     /// Open the session, run until the end tick or a signal, close. Returns an exit code.
     pub fn run(&mut self) -> Result<i32, SessionFailure> {
-        self.session = Some(open_session(&self.settings, &self.mind.processes())?);
+        self.session = Some(open_session(&self.settings, &self.mind.processes(), self.stopping.clone(), self.log)?);
         let result = self.declare();
         if let Err(e) = result {
             self.log.warning(&format!("{NAME}: cannot declare on the session: {e}"));
@@ -921,13 +921,54 @@ fn config(settings: &Settings, names: &[String]) -> Result<zenoh::Config, String
 /// shell runs them (services/runtime/zenoh_session.py:ONE_RUNTIME; PROTOCOL.md 5.1).
 const ONE_RUNTIME: &str = "(rx: (handover: app), tx: (handover: app), acc: (handover: app), net: (handover: app))";
 
-fn open_session(settings: &Settings, names: &[String]) -> Result<zenoh::Session, SessionFailure> {
+/// How often a process still opening its session looks for a stop, and says what it waits for
+/// (as services/runtime/zenoh_session.py:OPEN_POLL_S and OPEN_SAY_S).
+const OPEN_POLL: Duration = Duration::from_millis(100);
+const OPEN_SAY: Duration = Duration::from_secs(3);
+
+/// While Zenoh opens (a client whose router is down waits in zenoh::open without end), a watcher
+/// says every few seconds what the session waits for, and ends the process at once on a stop:
+/// nothing is declared yet, so nothing is lost.
+fn watch_opening(conf: &zenoh::Config, opened: Arc<AtomicBool>, stopping: Arc<AtomicBool>, log: Log) {
+    let mode = conf.get_json("mode").unwrap_or_else(|_| "\"?\"".into()).replace('"', "");
+    let endpoints = conf
+        .get_json("connect/endpoints")
+        .ok()
+        .and_then(|text| serde_json::from_str::<Vec<String>>(&text).ok())
+        .map(|list| if list.is_empty() { "no endpoint".to_string() } else { list.join(", ") })
+        .unwrap_or_else(|| "its configured endpoints".into());
+    std::thread::spawn(move || {
+        let mut say_at = Instant::now() + OPEN_SAY;
+        while !opened.load(Ordering::SeqCst) {
+            if stopping.load(Ordering::SeqCst) {
+                log.info(&format!("{NAME}: stopped while opening its session"));
+                std::process::exit(0);
+            }
+            if Instant::now() >= say_at {
+                log.info(&format!("{NAME}: waiting for Zenoh to connect ({mode} of {endpoints})"));
+                say_at = Instant::now() + OPEN_SAY;
+            }
+            std::thread::sleep(OPEN_POLL);
+        }
+    });
+}
+
+fn open_session(
+    settings: &Settings,
+    names: &[String],
+    stopping: Arc<AtomicBool>,
+    log: Log,
+) -> Result<zenoh::Session, SessionFailure> {
     let conf = config(settings, names).map_err(SessionFailure::Startup)?;
     if std::env::var_os("ZENOH_RUNTIME").is_none() {
         // Before the first session: Zenoh reads it once, when its runtimes first start.
         std::env::set_var("ZENOH_RUNTIME", ONE_RUNTIME);
     }
-    zenoh::open(conf).wait().map_err(|e| {
+    let opened = Arc::new(AtomicBool::new(false));
+    watch_opening(&conf, opened.clone(), stopping, log);
+    let session = zenoh::open(conf).wait();
+    opened.store(true, Ordering::SeqCst);
+    session.map_err(|e| {
         let text = e.to_string();
         if text.contains("Address already in use") || text.contains("address in use") {
             let index = names.iter().position(|n| n == NAME);

@@ -207,6 +207,23 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _certs(args: argparse.Namespace) -> int:
+    from services.runtime.wiring import WiringError, wiring
+
+    from .certs import make
+
+    try:
+        mind = wiring(Path(args.mind)) if args.mind else wiring()
+    except WiringError as exc:
+        print(f"lida certs: {exc}", file=sys.stderr)
+        return 2
+    folder = Path(args.dir)
+    stems = make(folder, mind, args.address, args.days)
+    print(f"wrote {', '.join(stems)} (.pem, .key) and access_control.json5 to {folder}; "
+          f"the routers' certificate names localhost, 127.0.0.1{''.join(', ' + a for a in args.address)}")
+    return 0
+
+
 def _conformance(args: argparse.Namespace) -> int:
     from .conformance import main as conformance
 
@@ -334,6 +351,20 @@ def parser() -> argparse.ArgumentParser:
     mend.add_argument("file")
     mend.add_argument("out")
     mend.set_defaults(func=_recover)
+    certs = sub.add_parser(
+        "certs",
+        help="the secure profile's certificates: a CA, the routers', one per process of mind.toml, an observer's",
+        description="Write into DIR a CA (kept if DIR has one), the routers' certificate (CN lida-router), one "
+        "certificate per process of mind.toml (CN = the process's name) and an observer's (CN lida-observer), "
+        "and the routers' access control generated from mind.toml (access_control.json5; python -m lida.router "
+        "CONFIG --mind mind.toml generates the same at start). Keys are written mode 0600.",
+    )
+    certs.add_argument("dir", metavar="DIR", help="where to write them (deploy/secure/certs is what the profile names)")
+    certs.add_argument("--address", action="append", default=[], metavar="ADDRESS",
+                       help="an IP address or DNS name the routers are reached at besides localhost (repeatable)")
+    certs.add_argument("--mind", metavar="FILE", help="the mind's graph (default: mind.toml of this checkout)")
+    certs.add_argument("--days", type=_positive, default=825, help="how long the certificates last (default 825)")
+    certs.set_defaults(func=_certs)
     conformance = sub.add_parser(
         "conformance",
         help="check a program that replaces one module against a recording, over real Zenoh (PROTOCOL.md)",

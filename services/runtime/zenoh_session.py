@@ -25,6 +25,7 @@ import socket
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import zenoh
 
@@ -68,7 +69,7 @@ def mesh_ports(settings: Settings, names: list[str]) -> dict[str, int]:
 def config(settings: Settings, process: str, names: list[str]) -> zenoh.Config:
     """The session config of one process; `names` lists every process of the mesh."""
     if settings.zenoh_config:
-        return zenoh.Config.from_file(settings.zenoh_config)
+        return from_file(settings.zenoh_config, process)
     ports = mesh_ports(settings, names)
     conf = zenoh.Config()
     conf.insert_json5("mode", '"peer"')
@@ -83,6 +84,22 @@ def config(settings: Settings, process: str, names: list[str]) -> zenoh.Config:
 
 class SessionError(RuntimeError):
     """The session could not be opened; the message says why and what to set."""
+
+
+#: Written in a ZENOH_CONFIG file, this is replaced by the process's name: one file serves every process
+#: of a host, each showing its own certificate (deploy/secure/client.json5: `certs/{process}.pem`).
+PROCESS = "{process}"
+
+
+def from_file(path: str, process: str) -> zenoh.Config:
+    """A ZENOH_CONFIG file as `process` reads it: every `{process}` in it replaced by the process's name."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise SessionError(f"ZENOH_CONFIG={path}: cannot read it ({exc.strerror})") from None
+    if PROCESS not in text:
+        return zenoh.Config.from_file(path)
+    return zenoh.Config.from_json5(text.replace(PROCESS, process))
 
 
 def one_runtime() -> None:

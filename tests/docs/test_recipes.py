@@ -58,13 +58,13 @@ COVERED = {
         TWO_HOSTS,
     "ZENOH_CONFIG=deploy/client.json5 .venv/bin/honcho start sensory_memory perception workspace global_workspace "
     "procedural sms": TWO_HOSTS,
-    "deploy/secure/make-certs deploy/secure/certs 192.0.2.10":
+    ".venv/bin/lida certs deploy/secure/certs --address 192.0.2.10":
         SECURE,
-    ".venv/bin/python -m lida.router deploy/secure/router.json5 &":
+    ".venv/bin/python -m lida.router deploy/secure/router.json5 --mind mind.toml &":
         SECURE,
     "ZENOH_CONFIG=deploy/secure/client.json5 .venv/bin/honcho start sim recorder":
         SECURE,
-    ".venv/bin/python -m lida.router deploy/secure/mind-host.json5 &":
+    ".venv/bin/python -m lida.router deploy/secure/mind-host.json5 --mind mind.toml &":
         SECURE,
     "ZENOH_CONFIG=deploy/secure/client.json5 .venv/bin/honcho start sensory_memory perception workspace "
     "global_workspace procedural sms":
@@ -100,6 +100,7 @@ HERE = {
                                                "--repeat", "1", "--no-native", "--json", "{tmp}/bench.json"],
     ".venv/bin/lida bench --reliability 20 --hog": ["bench", "--reliability", "1", "--reliability-ticks", "1500",
                                                     "--hog", "--no-native"],
+    ".venv/bin/lida bench --recordings 20": ["bench", "--recordings", "1", "--recordings-ticks", "1500"],
 }
 
 

@@ -1,20 +1,26 @@
-"""deploy/README.md's secure profile (deploy/secure/), run as written: TLS both ways and access control by certificate.
+"""deploy/README.md's secure profile (deploy/secure/), run as written: TLS both ways, a certificate per process
+and access control by certificate, generated from mind.toml.
 
-The test makes its certificates with deploy/secure/make-certs, copies the profile's files with only the
-certificate directory, the ports and the simulator host's address put in, and runs the two-host recipe on
-loopback: the simulator's host's router (router.json5) with `honcho start sim recorder`, the mind's host's
-router (mind-host.json5, connected to the first over TLS with the routers' certificate) with the six
-cognitive modules, every process a client of its own router with the mind's certificate (client.json5).
-While the realtime mind runs:
+The test makes its certificates with `lida certs`, copies the profile's files with only the certificate
+directory, the ports and the simulator host's address put in, and runs the two-host recipe on loopback: the
+simulator's host's router (router.json5 --mind mind.toml) with `honcho start sim recorder`, the mind's
+host's router (mind-host.json5, connected to the first over TLS with the routers' certificate) with the six
+cognitive modules, every process a client of its own router showing its own certificate (client.json5,
+`{process}.pem`). While the realtime mind runs:
 
-- peers without a certificate, with the mind's common name from another CA, or with plain TCP are refused;
+- peers without a certificate, with a module's common name from another CA, or with plain TCP are refused;
 - an observer (observer.json5, the observer's certificate) receives the mind's messages and tokens, and
-  what it puts, deletes and declares on the mind's keys (a clock stamped tick 2**40 on sim/clock, motor
-  commands on sms/motor, undecodable bytes on both, a liveliness token) never reaches the mind: not in the
-  recording, not in the modules' count of invalid messages, not among the tokens;
-- and a peer with the mind's certificate that puts undecodable bytes on sim/clock once is heard by every
+  what it puts, deletes and declares on the mind's keys (a clock stamped tick 2**40 on sim/clock, a step
+  message of the SMS's on sms/step, undecodable bytes on both, a liveliness token) never reaches the mind:
+  not in the recording, not in the modules' count of invalid messages, not among the tokens;
+- perception's own certificate putting the same on the SMS's and the simulator's keys is no better
+  off: a module may publish only on its own keys, and the simulator (which consumes sms/step) sees nothing;
+- and the simulator's certificate putting undecodable bytes on its own sim/clock once is heard by every
   module that consumes it (each counts exactly one invalid message): the same counter would have shown
-  the observer's messages, had the routers let them through.
+  the observer's and perception's messages, had the routers let them through.
+
+A second test runs the whole mind in lockstep on one router of the profile: it grips, and the recording
+is complete.
 """
 
 from __future__ import annotations
@@ -22,7 +28,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import shutil
 import signal
 import subprocess
 import threading
@@ -44,7 +49,7 @@ pytestmark = pytest.mark.e2e
 
 PYTHON = ".venv/bin/python"
 HONCHO = ".venv/bin/honcho"
-MAKE_CERTS = "deploy/secure/make-certs"
+LIDA = ".venv/bin/lida"
 SECURE = ROOT / "deploy" / "secure"
 CERTS = "deploy/secure/certs"  # the certificate directory the profile's files name
 PORT = "7447"  # the port they name
@@ -61,18 +66,20 @@ def _key(module: str, channel: str) -> str:
     return f"lida/{AGENT}/{module}/{channel}"
 
 
-CLOCK, MOTOR, SENSORS = _key("sim", "clock"), _key("sms", "motor"), _key("sim", "sensors")
+CLOCK, SMS_STEP, SENSORS = _key("sim", "clock"), _key("sms", "step"), _key("sim", "sensors")
+MOTOR = _key("sms", "motor")  # the SMS's motor commands, carried by its step messages, as the recording has them
 SIM_STEP = _key("sim", "step")  # the sensors travel in the simulator's step messages
 FORGED = {
     CLOCK: encode(Message("clock", 1, "sim", 10**9, FORGED_TICK, {"rate": 1.0, "every": 50})),
-    MOTOR: encode(
+    SMS_STEP: encode(
         Message(
-            "motor_commands",
+            "step",
             1,
             "sms",
             10**9,
             FORGED_TICK,
-            {"commands": [{"motor": "grip", "value": 1e9}], "plan": "forged"},
+            {"out": {"motor": {"seq": 10**9, "body": {"commands": [{"motor": "grip", "value": 1e9}],
+                                                      "plan": "forged"}}}},
         )
     ),
 }
@@ -205,13 +212,12 @@ class Observer:
 
 
 def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_observer(tmp_path):
-    if shutil.which("openssl") is None:
-        pytest.skip("openssl is not installed: deploy/secure/make-certs cannot make the test's certificates")
     started = time.monotonic()
     certs, foreign = tmp_path / "certs", tmp_path / "foreign"
     for folder in (certs, foreign):  # foreign: another CA, whose certificates name the same common names
         made = subprocess.run(
-            [MAKE_CERTS, str(folder), "127.0.0.1"], cwd=ROOT, capture_output=True, text=True, timeout=60
+            [LIDA, "certs", str(folder), "--address", "127.0.0.1"], cwd=ROOT, capture_output=True, text=True,
+            timeout=60,
         )
         assert made.returncode == 0, made.stdout + made.stderr
     base = free_port_base(2)
@@ -239,19 +245,22 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     procs: dict[str, subprocess.Popen] = {}
     control: zenoh.Session | None = None
     observer: Observer | None = None
+    impostor: Observer | None = None
     world_rc: int | None = None
     heard, before, after, tokens, codes = False, {}, {}, [], {}
     try:
-        procs["router-a"] = _start([PYTHON, "-m", "lida.router", str(router_a)], tmp_path / "router-a.log")
-        procs["router-b"] = _start([PYTHON, "-m", "lida.router", str(router_b)], tmp_path / "router-b.log")
+        guard = ["--mind", "mind.toml"]  # the access control generated from the mind's graph
+        procs["router-a"] = _start([PYTHON, "-m", "lida.router", str(router_a), *guard], tmp_path / "router-a.log")
+        procs["router-b"] = _start([PYTHON, "-m", "lida.router", str(router_b), *guard], tmp_path / "router-b.log")
         for name in ("router-a", "router-b"):
             assert _routing(tmp_path / f"{name}.log", procs[name]), (tmp_path / f"{name}.log").read_text()
         ca = certs / "ca.pem"
-        control = zenoh.open(_peer(port_a, ca, certs / "mind", timeout_ms=30_000))  # the mind's certificate
+        control = zenoh.open(_peer(port_a, ca, certs / "sim", timeout_ms=30_000))  # the simulator's own certificate
+        impostor = Observer(_peer(port_a, ca, certs / "perception", timeout_ms=30_000))  # perception's
         observer = Observer(zenoh.Config.from_file(str(observer_conf)))
         strangers = {
             "no certificate": _peer(port_a, ca),
-            "the mind's common name from another CA": _peer(port_a, ca, foreign / "mind"),
+            "the simulator's common name from another CA": _peer(port_a, ca, foreign / "sim"),
             "the observer's common name from another CA": _peer(port_a, ca, foreign / "observer"),
             "plain TCP": _peer(port_a, ca, protocol="tcp"),
         }
@@ -264,6 +273,7 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
         )
         if observer.wait(lambda: any(k == SIM_STEP for k, _ in observer.samples), RUN_TIMEOUT_S):
             observer.start_attack()
+            impostor.start_attack()
             with contextlib.suppress(subprocess.TimeoutExpired):
                 world_rc = procs["world"].wait(RUN_TIMEOUT_S)
         # The modules' counts are cumulative: after the run, each of the six has counted all it refused.
@@ -280,9 +290,10 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
             replies = control.liveliness().get(f"lida/{AGENT}/alive/*", timeout=5)
             tokens = sorted({str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok})
         observer.close()
+        impostor.close()
         codes = {name: stop_gently(procs[name]) for name in ("world", "mind", "router-b", "router-a")}
     finally:
-        for session in (observer, control):
+        for session in (observer, impostor, control):
             if session is not None:
                 with contextlib.suppress(Exception):  # closed already, or closing anyway
                     session.close()
@@ -316,11 +327,13 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     assert by_key[SENSORS][-1].tick >= TICKS - 10, "the simulator did not reach the end tick"
     assert by_key[CLOCK], "no clock messages from the simulator itself"
 
-    # Nothing the observer sent reached the mind: no forged message recorded, no invalid one counted.
+    # Nothing the observer or perception's certificate sent reached the mind: no forged message recorded,
+    # no invalid one counted.
     forged = [r for r in recorded if r.message.tick >= FORGED_TICK or r.message.body.get("plan") == "forged"]
     assert not forged, forged[:3]
-    for key in (CLOCK, MOTOR):
+    for key in (CLOCK, SMS_STEP):
         assert counts.get(f"{key}.undecodable", "0") == "0"
+    for key in (CLOCK, MOTOR):
         seqs = [m.seq for m in by_key[key]]
         assert seqs == list(range(len(seqs))), f"{key}: not the mind's own sequence"
     # Health may be dropped under load (it is sent with congestion control DROP): the simulator's last one
@@ -330,7 +343,7 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     assert recorded_invalid == dict.fromkeys(recorded_invalid, 0), recorded_invalid
     assert before == dict.fromkeys(COGNITIVE, 0), f"after the run, the modules counted invalid messages: {before}"
     invalid = {"sim": recorded_invalid["sim"], **before}
-    # ...while one message from the mind's certificate, after the recording, was counted by all six.
+    # ...while one message from the simulator's certificate on its own key, after the run, was counted by all six.
     assert heard and all(after[m] == 1 for m in COGNITIVE), after
     assert "intruder" not in tokens and set(COGNITIVE) <= set(tokens), tokens
 
@@ -339,13 +352,47 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     seen = [m.seq for p in observer.received(SIM_STEP) for m in expander.view(decode(p, SIM_STEP)) if m.key == SENSORS]
     assert seen == [m.seq for m in by_key[SENSORS]], "the observer's sensors differ from the recording's"
     assert set(COGNITIVE) | {"sim", "recorder"} <= observer.tokens, observer.tokens
-    assert observer.attempts > 0
+    assert observer.attempts > 0 and impostor.attempts > 0
+    # Perception's certificate may subscribe only to what perception consumes: its lida/<agent>/** heard
+    # nothing of the mind (only its own puts, which a session delivers to itself).
+    overheard = {key for key, _ in impostor.samples} - set(FORGED)
+    assert not overheard, overheard
 
     seen_last = by_key[SENSORS][-1].tick
     why = {name: reason.split(" at ")[0] for name, reason in refusals.items()}
     print(
         f"\nsecure mesh: refused {why}; recorded {len(recorded)} messages, sensors to tick {seen_last};"
-        f" the observer received {len(observer.samples)}, and none of its {observer.attempts} puts and deletes"
-        f" on {CLOCK} and {MOTOR} reached the mind (invalid {invalid}); one undecodable clock from the mind's"
-        f" certificate: invalid {after}; tokens {tokens}; {time.monotonic() - started:.1f} s"
+        f" the observer received {len(observer.samples)}; none of its {observer.attempts} puts and deletes, nor"
+        f" perception's {impostor.attempts}, on {CLOCK} and {SMS_STEP} reached the mind (invalid {invalid}); one"
+        f" undecodable clock from the simulator's certificate: invalid {after}; tokens {tokens};"
+        f" {time.monotonic() - started:.1f} s"
     )
+
+
+def test_the_whole_mind_grips_in_lockstep_in_the_secure_profile(tmp_path):
+    """One host: its router (router.json5 --mind mind.toml) and all eight processes, each with its own
+    certificate; the lockstep grip runs to its end, lifts, and the recording is complete."""
+    certs = tmp_path / "certs"
+    made = subprocess.run([LIDA, "certs", str(certs)], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert made.returncode == 0, made.stdout + made.stderr
+    port = free_port_base(1)
+    router = _profile(tmp_path, "router.json5", "router.json5", certs, **{PORT: str(port)})
+    client = _profile(tmp_path, "client.json5", "client.json5", certs, **{PORT: str(port)})
+    recording = tmp_path / "lockstep.mcap"
+    procs: dict[str, subprocess.Popen] = {}
+    try:
+        procs["router"] = _start([PYTHON, "-m", "lida.router", str(router), "--mind", "mind.toml"],
+                                 tmp_path / "router.log")
+        assert _routing(tmp_path / "router.log", procs["router"]), (tmp_path / "router.log").read_text()
+        procs["mind"] = _start([HONCHO, "start"], tmp_path / "mind.log", ZENOH_CONFIG=str(client),
+                               LIDA_PACING="lockstep", LIDA_TICKS="3000", LIDA_RECORDING=str(recording),
+                               LIDA_STORE=str(tmp_path / "store"))
+        rc = procs["mind"].wait(RUN_TIMEOUT_S * 2)
+    finally:
+        for proc in procs.values():
+            stop_gently(proc)
+    logs = "\n".join(f"== {p.name}\n{p.read_text()[-2500:]}" for p in sorted(tmp_path.glob("*.log")))
+    assert rc == 0 and finished(recording), logs
+    assert metadata(recording)["lida.gaps"]["complete"] == "true", logs
+    summary = subprocess.run([LIDA, "summary", str(recording)], cwd=ROOT, capture_output=True, text=True).stdout
+    assert "object lifted yes" in summary, summary

@@ -891,8 +891,12 @@ impl Shell {
 /// The session config of this process: ZENOH_CONFIG's file, else the default loopback mesh.
 fn config(settings: &Settings, names: &[String]) -> Result<zenoh::Config, String> {
     if !settings.zenoh_config.is_empty() {
-        return zenoh::Config::from_file(&settings.zenoh_config)
-            .map_err(|e| format!("{}: not a Zenoh config: {e}", settings.zenoh_config));
+        // `{process}` in the file is this process's name, as the Python shell reads it
+        // (services/runtime/zenoh_session.py:from_file): one file, a certificate per process.
+        let path = &settings.zenoh_config;
+        let text = std::fs::read_to_string(path).map_err(|e| format!("ZENOH_CONFIG={path}: cannot read it ({e})"))?;
+        return zenoh::Config::from_json5(&text.replace("{process}", NAME))
+            .map_err(|e| format!("{path}: not a Zenoh config: {e}"));
     }
     let port_of = |i: usize| settings.zenoh_port as usize + i;
     let mut conf = zenoh::Config::default();

@@ -64,3 +64,22 @@ def test_sigterm_and_sigint_close_a_module_well_inside_five_seconds(tmp_path):
     finally:
         stop_all(procs)
         listener.close()
+
+
+def test_process_in_a_zenoh_config_file_is_the_reading_process_s_name(tmp_path):
+    """One client file for every process, each showing its own certificate (deploy/secure/client.json5)."""
+    import json
+
+    from services.runtime.zenoh_session import SessionError, from_file
+
+    path = tmp_path / "client.json5"
+    path.write_text('{ mode: "client", transport: { link: { tls: { connect_certificate: "certs/{process}.pem" } } } }')
+    key = "transport/link/tls/connect_certificate"
+    tls = {p: json.loads(from_file(str(path), p).get_json(key)) for p in ("sim", "sms")}
+    assert tls == {"sim": "certs/sim.pem", "sms": "certs/sms.pem"}
+    try:
+        from_file(str(tmp_path / "missing.json5"), "sim")
+    except SessionError as exc:
+        assert "missing.json5" in str(exc)
+    else:
+        raise AssertionError("a missing ZENOH_CONFIG file was not named")

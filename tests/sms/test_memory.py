@@ -107,3 +107,73 @@ def test_without_a_store_directory_the_memory_is_in_the_process(tmp_path, monkey
     for bad in ("", "..", "var/sms.sqlite", "/tmp/sms.sqlite"):
         with pytest.raises(ValueError, match="memory: expected a plain file name"):
             declared("sms", memory=bad)
+
+
+#: Writes the SMS's two kinds of trial as the lift (a memory of errors) and the push (a reward update and
+#: its error, atomically) do, numbering each after its commit; round r's errors come from Random(r).
+TRIALS = textwrap.dedent(
+    """
+    import random, sys
+    from services.sms.memory import SensoryMotorMemory
+    store = SensoryMotorMemory(sys.argv[1])
+    kind, rng = sys.argv[2], random.Random(int(sys.argv[3]))
+    i = len(store.rewards("push", "pusher"))
+    while True:
+        error = rng.uniform(-1.0, 1.0)
+        if kind == "lift":
+            store.remember_error("lift", error)
+        else:
+            store.learn("push", "pusher", f"s{i}", "forward", float(i), error)
+        print(i, flush=True)
+        i += 1
+    """
+)
+
+
+@pytest.mark.parametrize("kind", ["lift", "push"])
+def test_every_committed_trial_survives_twenty_kills_at_random_points(tmp_path, kind):
+    """SIGKILLed 20 times at random points while it writes, the one store opens each time whole: every
+    trial it reported committed is there, and at most the one in flight besides."""
+    import random
+
+    from services.sms.memory import ErrorMemory, errors_name
+
+    path, rng = tmp_path / "sms.sqlite", random.Random(7)
+    expected, rows = ErrorMemory(), 0  # what the store must hold: the errors' memory, the rewards' rows
+    name = "lift" if kind == "lift" else errors_name("push", "pusher")
+    for round_ in range(20):
+        proc = subprocess.Popen([sys.executable, "-c", TRIALS, str(path), kind, str(round_)], cwd=ROOT,
+                                stdout=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        # The writer runs on while this reads: the kill lands at an unknown point of its writes, and what it had
+        # said before dying is read after.
+        reported, target = -1, rng.randint(1, 40)
+        try:
+            while reported - rows + 1 < target:
+                line = proc.stdout.readline()
+                assert line, "the writer died"
+                reported = int(line)
+            os.kill(proc.pid, signal.SIGKILL)  # at once, or a moment later: mid-transaction or between two
+            proc.wait(10)
+            reported = max([reported, *(int(line) for line in proc.stdout if line.strip())])  # all it said
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(10)
+        store = SensoryMotorMemory(path)
+        assert store.check() == "ok"
+        errors = random.Random(round_)
+        done = reported - rows + 1  # trials reported committed this round
+        candidates = []
+        memory = expected
+        for n in range(done + 1):  # the memory after `done` trials, or after one more in flight
+            memory = memory.after(errors.uniform(-1.0, 1.0))
+            if n >= done - 1:
+                candidates.append(memory)
+        assert store.errors(name) in candidates, (round_, store.errors(name), candidates)
+        expected = store.errors(name)
+        if kind == "push":
+            rewards = store.rewards("push", "pusher")
+            assert all(rewards[(f"s{i}", "forward")] == float(i) for i in range(reported + 1))
+            assert len(rewards) in (reported + 1, reported + 2)
+            rows = len(rewards)  # the next round numbers its trials on from here
+        store.close()

@@ -361,6 +361,12 @@ def main(args: argparse.Namespace) -> int:
     report: dict[str, Any] = {}
     if args.reliability:
         return _main_reliability(args, report)
+    if args.flood:
+        from .flood import flood  # noqa: PLC0415 - its own command
+
+        report["flood"] = flood(args.flood, args.flood_ticks)
+        _write(args, report)
+        return 0
     if args.recordings:
         from .survival import survival  # noqa: PLC0415 - its own command
 

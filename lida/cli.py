@@ -404,6 +404,10 @@ def parser() -> argparse.ArgumentParser:
                        help="instead: N runs of `lida run` in each pacing beside a CPU-bound process, and how many "
                             "recordings are finished, recovered or lost")
     bench.add_argument("--recordings-ticks", type=int, default=4000, help="ticks of each --recordings run")
+    bench.add_argument("--flood", type=float, default=0.0, metavar="RATE",
+                       help="instead: the realtime mind in the secure profile, without and with a peer holding "
+                            "perception's certificate putting RATE messages a second on perception's step key")
+    bench.add_argument("--flood-ticks", type=int, default=10000, help="ticks of each --flood run")
     bench.add_argument("--hog", action="store_true", help="with --reliability: again beside a CPU-bound process")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     bench.add_argument("--no-native", action="store_true",

@@ -58,6 +58,8 @@ COVERED = {
         TWO_HOSTS,
     "ZENOH_CONFIG=deploy/client.json5 .venv/bin/honcho start sensory_memory perception workspace global_workspace "
     "procedural sms": TWO_HOSTS,
+    ".venv/bin/lida bench --flood 10000":
+        "tests/e2e/test_flood.py::test_a_flood_on_perception_s_own_key_is_dropped_as_invalid_and_downsampled_by_the_router",
     ".venv/bin/lida certs deploy/secure/certs --address 192.0.2.10":
         SECURE,
     ".venv/bin/python -m lida.router deploy/secure/router.json5 --mind mind.toml &":

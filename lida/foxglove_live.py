@@ -105,9 +105,12 @@ class Bridge:
                 self.forward(each)
 
     def forward(self, message: Message) -> None:
-        if not self.runtime and fx.is_runtime(message.key):
-            return
         tick = message.tick
+        if not self.runtime and fx.is_runtime(message.key):
+            plotted = fx.plot(message)  # the modules' lags, from their health
+            if plotted is not None:
+                self._plot(plotted[0]).log(plotted[1], log_time=fx.ns(tick))
+            return
         self._json(message.key, message.schema).log(to_json(message.to_wire()), log_time=fx.ns(tick))
         self._count(message.key)
         if fx.is_truth(message):

@@ -10,7 +10,9 @@ so Foxglove's timeline is simulated time:
 - ``/tf`` (``foxglove.FrameTransforms``): world -> hand, tips_mid, object, base (the
   truth's points, translation only), to follow one of them in the 3D panel;
 - ``/plots/<name>``: small JSON messages with flat numeric fields for the Plot panel
-  (``/plots/arm.aperture``, ``/plots/broadcast.activation``, ``/plots/percept.object``...).
+  (``/plots/arm.aperture``, ``/plots/broadcast.activation``, ``/plots/percept.object``,
+  ``/plots/tension.<plan>``, ``/plots/lag.<module>``...); ``/plots/lag`` comes from the modules'
+  health even when the health channels themselves are left out.
 
 The live bridge (`lida.foxglove_live`) builds the same messages with the same functions.
 """
@@ -222,6 +224,28 @@ def _motor_plot(body: dict[str, Any]) -> dict[str, float | None]:
     return {str(c.get("motor")): _number(c.get("value")) for c in body.get("commands", []) if isinstance(c, dict)}
 
 
+def _estimate_plot(body: dict[str, Any]) -> dict[str, float | None]:
+    hand = body.get("hand")
+    return {
+        "eta": _number(body.get("eta")),
+        "hand_x": _number(hand[0]) if isinstance(hand, list) and len(hand) == 2 else None,
+        "hand_z": _number(hand[1]) if isinstance(hand, list) and len(hand) == 2 else None,
+        "moves": _number(body.get("moves")),
+    }
+
+
+def _tension_plot(body: dict[str, Any]) -> dict[str, float | None]:
+    plans = [p for p in body.get("plans", []) if isinstance(p, dict)]
+    return {
+        **{str(p.get("plan")): _number(p.get("tension")) for p in plans},
+        **{f"{p.get('plan')}.power": _number(p.get("power")) for p in plans},
+    }
+
+
+def _reward_plot(body: dict[str, Any]) -> dict[str, float | None]:
+    return {str(u.get("fsm")): _number(u.get("r")) for u in body.get("updates", []) if isinstance(u, dict)}
+
+
 #: Recorded channel (the key's last segment) -> (plot name, its fields from the body).
 PLOTTERS: dict[str, tuple[str, Callable[[dict[str, Any]], dict[str, float | None]]]] = {
     "truth": ("arm", _truth_plot),
@@ -230,12 +254,19 @@ PLOTTERS: dict[str, tuple[str, Callable[[dict[str, Any]], dict[str, float | None
     "percept": ("percept", _node_activations),
     "situation": ("situation", _node_activations),
     "motor": ("motor", _motor_plot),
+    "estimate": ("estimate", _estimate_plot),
+    "priming": ("tension", _tension_plot),
+    "learning": ("reward", _reward_plot),
 }
+LAG_PLOT = f"{PLOTS}/lag"  # each module's tick lag, from its health (kept when the health channels are not)
 
 
 def plot(message: Message) -> tuple[str, dict[str, float]] | None:
     """(/plots/<name>, flat numeric fields) for a message worth plotting, else None."""
     channel = message.key.rsplit("/", 1)[-1]
+    if channel == "health" and isinstance(message.body, dict):
+        lag = _number(message.body.get("tick_lag"))
+        return LAG_PLOT, {"tick": float(message.tick), **({message.src: lag} if lag is not None else {})}
     if channel not in PLOTTERS or not isinstance(message.body, dict):
         return None
     name, fields = PLOTTERS[channel]
@@ -357,10 +388,11 @@ def _copy(src: PathLike, out: _Out, scene: SceneSampler, runtime: bool = False) 
             out.writer.add_metadata(record.name, dict(record.metadata))
         elif isinstance(record, McapMessage):
             channel = channels[record.channel_id]
-            if not runtime and is_runtime(channel.topic):
+            if not runtime and is_runtime(channel.topic) and not channel.topic.endswith("/health"):
                 continue
             message = decode_message(channel, record.data)
-            out.add(channel.topic, message.tick, to_json(message.to_wire()), record.sequence)
+            if runtime or not is_runtime(channel.topic):
+                out.add(channel.topic, message.tick, to_json(message.to_wire()), record.sequence)
             derived(message, scene, out)
 
 

@@ -60,6 +60,8 @@ COVERED = {
     "procedural sms": TWO_HOSTS,
     ".venv/bin/lida bench --flood 10000":
         "tests/e2e/test_flood.py::test_a_flood_on_perception_s_own_key_is_dropped_as_invalid_and_downsampled_by_the_router",
+    "ZENOH_CONFIG=deploy/secure/client.json5 .venv/bin/honcho start -f Procfile.rust-secure":
+        "tests/e2e/test_secure_mesh.py::test_the_whole_mind_grips_in_lockstep_in_the_secure_profile",
     ".venv/bin/lida certs deploy/secure/certs --address 192.0.2.10":
         SECURE,
     ".venv/bin/python -m lida.router deploy/secure/router.json5 --mind mind.toml &":

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import threading
@@ -369,9 +370,18 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     )
 
 
-def test_the_whole_mind_grips_in_lockstep_in_the_secure_profile(tmp_path):
+@pytest.mark.parametrize("procfile", ["Procfile", "Procfile.rust-secure"])
+def test_the_whole_mind_grips_in_lockstep_in_the_secure_profile(procfile, tmp_path):
     """One host: its router (router.json5 --mind mind.toml) and all eight processes, each with its own
-    certificate; the lockstep grip runs to its end, lifts, and the recording is complete."""
+    certificate; the lockstep grip runs to its end, lifts, and the recording is complete. With
+    Procfile.rust-secure, sensory memory is the Rust module built with Zenoh's TLS transport
+    (`bin/native sensory_memory --tls`), and the Python core replays what it published."""
+    if procfile != "Procfile":
+        if shutil.which("cargo") is None and not (Path.home() / ".cargo" / "bin" / "cargo").exists():
+            pytest.skip("no cargo on this machine: the Rust module cannot be built (https://rustup.rs)")
+        built = subprocess.run(["bin/native", "sensory_memory", "--tls", "--build-only"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=3600)
+        assert built.returncode == 0, built.stderr[-3000:]
     certs = tmp_path / "certs"
     made = subprocess.run([LIDA, "certs", str(certs)], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert made.returncode == 0, made.stdout + made.stderr
@@ -384,7 +394,7 @@ def test_the_whole_mind_grips_in_lockstep_in_the_secure_profile(tmp_path):
         procs["router"] = _start([PYTHON, "-m", "lida.router", str(router), "--mind", "mind.toml"],
                                  tmp_path / "router.log")
         assert _routing(tmp_path / "router.log", procs["router"]), (tmp_path / "router.log").read_text()
-        procs["mind"] = _start([HONCHO, "start"], tmp_path / "mind.log", ZENOH_CONFIG=str(client),
+        procs["mind"] = _start([HONCHO, "start", "-f", procfile], tmp_path / "mind.log", ZENOH_CONFIG=str(client),
                                LIDA_PACING="lockstep", LIDA_TICKS="3000", LIDA_RECORDING=str(recording),
                                LIDA_STORE=str(tmp_path / "store"))
         rc = procs["mind"].wait(RUN_TIMEOUT_S * 2)
@@ -396,3 +406,8 @@ def test_the_whole_mind_grips_in_lockstep_in_the_secure_profile(tmp_path):
     assert metadata(recording)["lida.gaps"]["complete"] == "true", logs
     summary = subprocess.run([LIDA, "summary", str(recording)], cwd=ROOT, capture_output=True, text=True).stdout
     assert "object lifted yes" in summary, summary
+    if procfile != "Procfile":
+        from recorder.replay import replay  # noqa: PLC0415 - only the Rust variant is replayed
+
+        result = replay(recording, "sensory_memory")
+        assert result.ok and result.compared > 0, result.report()

@@ -236,7 +236,9 @@ def _conformance(args: argparse.Namespace) -> int:
                          "before MODULE or after it, the candidate's command after --")
     pacings = ["lockstep", "realtime"] if args.pacing == "both" else [args.pacing]
     recording = Path(args.recording) if args.recording else None
-    return conformance(args.module, command, recording, pacings, args.ticks, args.scenario, args.seed, Path(args.out))
+    secure = Path(args.secure) if args.secure else None
+    return conformance(args.module, command, recording, pacings, args.ticks, args.scenario, args.seed, Path(args.out),
+                       secure=secure)
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -381,6 +383,9 @@ def parser() -> argparse.ArgumentParser:
     conformance.add_argument("--ticks", type=_positive, default=1500, help="the reference run's ticks (default 1500)")
     conformance.add_argument("--seed", type=int, default=0)
     conformance.add_argument("--out", default="out/conformance", help="reference and logs (default out/conformance)")
+    conformance.add_argument("--secure", metavar="DIR",
+                             help="run the candidate in the secure profile (TLS, its own certificate, a router with "
+                                  "access control): certificates from DIR, made there by lida certs if it has none")
     conformance.set_defaults(func=_conformance)
     for name, (_, text) in OWN_PARSERS.items():
         sub.add_parser(name, help=text + "; see --help")

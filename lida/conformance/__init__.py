@@ -21,6 +21,7 @@ from services.runtime.zenoh_session import free_port_base
 
 from . import checks
 from .plan import Plan, PlanError, load
+from .secure import SecureRouter, certificates
 from .session import CandidateFailed, Session
 
 REALTIME_TICKS = 3000
@@ -47,15 +48,20 @@ def reference(scenario: str, ticks: int, seed: int, out: Path) -> Path:
     return path
 
 
-def run_pacing(plan: Plan, command: list[str], pacing: str, ticks: int, folder: Path) -> checks.Outcome:
-    """One candidate run in one pacing, and its verdict."""
+def run_pacing(plan: Plan, command: list[str], pacing: str, ticks: int, folder: Path,
+               secure: Path | None = None) -> checks.Outcome:
+    """One candidate run in one pacing, and its verdict (in the secure profile, with the certificates in `secure`)."""
     outcome = checks.Outcome(pacing)
-    session = Session(plan, command, pacing, ticks, free_port_base(len(plan.mind.processes) + 1), folder)
+    router = SecureRouter(secure, folder / "router") if secure is not None else None
     try:
+        session = Session(plan, command, pacing, ticks, free_port_base(len(plan.mind.processes) + 1), folder, router)
         run = session.execute()
     except CandidateFailed as exc:
         outcome.failures.append(str(exc))
         return outcome
+    finally:
+        if router is not None:
+            router.close()
     heard = checks.hear(plan, session.wire.snapshot())
     outcome.failures += checks.common(plan, run, heard, session.wire.alive)
     if pacing == "lockstep":
@@ -76,7 +82,7 @@ def run_pacing(plan: Plan, command: list[str], pacing: str, ticks: int, folder: 
 
 
 def main(module: str, command: list[str], recording: Path | None, pacings: list[str], ticks: int,
-         scenario: str, seed: int, out: Path) -> int:
+         scenario: str, seed: int, out: Path, secure: Path | None = None) -> int:
     """Run the candidate in each pacing and print the verdicts; 0 when it conforms."""
     if not command:
         print("lida conformance: give the candidate's command after --, e.g. "
@@ -90,10 +96,13 @@ def main(module: str, command: list[str], recording: Path | None, pacings: list[
         return 2
     print(f"conformance {module}: {' '.join(command)}\n  reference {path} ({plan.run['scenario']}, "
           f"{plan.ticks} ticks, {sum(len(v) for v in plan.outputs.values())} outputs)")
+    if secure is not None:
+        secure = certificates(secure)
+        print(f"  in the secure profile: TLS, a router with access control, certificates in {secure}")
     failed = 0
     for pacing in pacings:
         length = plan.ticks if pacing == "lockstep" else min(plan.ticks, REALTIME_TICKS)
-        outcome = run_pacing(plan, command, pacing, length, out / f"{module}-{pacing}")
+        outcome = run_pacing(plan, command, pacing, length, out / f"{module}-{pacing}", secure)
         figures = ", ".join(f"{k} {v}" for k, v in outcome.figures.items())
         print(f"  {pacing}: {'ok' if outcome.ok else 'FAILED'} ({figures})")
         for line in outcome.failures[:SHOWN]:

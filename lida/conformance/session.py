@@ -24,6 +24,7 @@ from services.runtime.envelope import Message, encode
 from services.runtime.paths import ROOT
 
 from .plan import Event, Plan
+from .secure import SecureRouter
 from .wire import Wire
 
 LEAD = 100  # ticks of recorded input released ahead of the candidate's promise
@@ -142,12 +143,15 @@ def _with_nan(body: object) -> object | None:
 class Session:
     """Drives one candidate run over real Zenoh."""
 
-    def __init__(self, plan: Plan, command: list[str], pacing: str, ticks: int, port_base: int, folder: Path) -> None:
+    def __init__(self, plan: Plan, command: list[str], pacing: str, ticks: int, port_base: int, folder: Path,
+                 router: SecureRouter | None = None) -> None:
         self.plan, self.command, self.folder = plan, command, folder
         folder.mkdir(parents=True, exist_ok=True)
         self.run = Run(pacing, ticks, log=folder / "candidate.log")
         self.env = _env(plan, pacing, ticks, port_base, folder)
-        self.wire = Wire(plan, port_base)
+        if router is not None:  # the secure profile: the candidate a client of the router, with its own certificate
+            self.env["ZENOH_CONFIG"] = str(router.candidate_config)
+        self.wire = Wire(plan, port_base, router.harness_config() if router is not None else None)
         self.proc: subprocess.Popen | None = None
         self.hostile_key = hostile_key(plan)
         self._hostile_done = False

@@ -22,7 +22,7 @@ from services.runtime.schemas import registry
 from services.runtime.settings import from_env
 from services.runtime.step import STEP
 from services.runtime.wiring import RECORDER
-from services.runtime.zenoh_session import open_session
+from services.runtime.zenoh_session import one_runtime, open_session
 
 from .plan import Plan
 
@@ -47,15 +47,19 @@ class Liveliness:
 class Wire:
     """The harness's Zenoh session for one candidate run."""
 
-    def __init__(self, plan: Plan, port_base: int) -> None:
+    def __init__(self, plan: Plan, port_base: int, conf: zenoh.Config | None = None) -> None:
         self.plan = plan
         names = plan.mind.processes
         others = [n for n in names if n != plan.module]
-        # The mesh's own session, as the last of the others' processes: it listens on that
-        # process's port and connects to every other, the candidate's among them.
-        settings = from_env({"LIDA_ZENOH_PORT": str(port_base), "LIDA_AGENT": plan.run["agent"]})
         self.others = others
-        self.session = open_session(settings, others[-1], names)
+        if conf is not None:  # the secure profile: a client of the run's router (lida.conformance.secure)
+            one_runtime()
+            self.session = zenoh.open(conf)
+        else:
+            # The mesh's own session, as the last of the others' processes: it listens on that
+            # process's port and connects to every other, the candidate's among them.
+            settings = from_env({"LIDA_ZENOH_PORT": str(port_base), "LIDA_AGENT": plan.run["agent"]})
+            self.session = open_session(settings, others[-1], names)
         self.captured: list[Captured] = []
         self.alive = Liveliness()
         self.done = Liveliness()

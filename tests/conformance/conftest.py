@@ -29,8 +29,9 @@ def grip_reference(tmp_path_factory) -> Path:
     return reference("grip", 1200, 0, tmp_path_factory.mktemp("reference"))
 
 
-def conformance(module: str, recording: Path, out: Path, *command: str, pacing: str = "both"):
-    """`lida conformance` as a user runs it; the finished process."""
+def conformance(module: str, recording: Path, out: Path, *command: str, pacing: str = "both",
+                secure: Path | None = None):
+    """`lida conformance` as a user runs it (in the secure profile, certificates in `secure`); the finished process."""
     args = [LIDA, "conformance", module, "--recording", str(recording), "--pacing", pacing, "--out", str(out),
-            "--", *command]
+            *(["--secure", str(secure)] if secure is not None else []), "--", *command]
     return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=300)

@@ -22,6 +22,15 @@ def test_every_python_module_conforms_in_both_pacings(module, grip_reference, tm
     assert f"conformance {module}: conforms" in done.stdout
 
 
+def test_a_python_module_conforms_in_the_secure_profile(grip_reference, tmp_path):
+    """`--secure DIR`: its own certificate (made in DIR by lida certs), TLS, a router with the access control."""
+    done = conformance("perception", grip_reference, tmp_path, sys.executable, "-m", PYTHON_MODULES["perception"],
+                       secure=tmp_path / "certs")
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "secure profile" in done.stdout and "lockstep: ok" in done.stdout and "realtime: ok" in done.stdout
+    assert (tmp_path / "certs" / "perception.pem").is_file()
+
+
 BROKEN = {
     "missing-watermark": "watermark[2]: tick 30 seq 2, recorded tick 20 seq 2 (through 30, recorded through 20)",
     "wrong-seq": "seq 3 where 2 was due",

@@ -40,6 +40,22 @@ def test_its_own_tests_pass_on_the_shared_vectors(built):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
 
 
+def test_built_with_tls_it_conforms_in_the_secure_profile_and_without_tls_it_cannot_join(built, grip_reference,
+                                                                                          tmp_path):
+    """`lida conformance --secure`: TLS, its own certificate, a router with the access control of mind.toml."""
+    tls = subprocess.run([str(NATIVE), "sensory_memory", "--tls", "--build-only"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=3600)
+    assert tls.returncode == 0, tls.stderr[-3000:]
+    certs = tmp_path / "certs"
+    done = conformance("sensory_memory", grip_reference, tmp_path / "tls", str(NATIVE), "sensory_memory", "--tls",
+                       secure=certs)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "lockstep: ok" in done.stdout and "realtime: ok" in done.stdout and "secure profile" in done.stdout
+    plain = conformance("sensory_memory", grip_reference, tmp_path / "plain", str(NATIVE), "sensory_memory",
+                        pacing="lockstep", secure=certs)
+    assert plain.returncode == 1 and "lockstep: FAILED" in plain.stdout, plain.stdout
+
+
 def test_the_rust_sensory_memory_conforms_in_both_pacings(built, grip_reference, tmp_path):
     done = conformance("sensory_memory", grip_reference, tmp_path, str(NATIVE), "sensory_memory")
     assert done.returncode == 0, done.stdout + done.stderr

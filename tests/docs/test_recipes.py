@@ -44,6 +44,9 @@ COVERED = {
         "tests/conformance/test_conformance.py::test_the_readme_recipe_records_its_own_reference",
     ".venv/bin/lida conformance sensory_memory -- bin/native sensory_memory":
         "tests/conformance/test_native.py::test_the_rust_sensory_memory_conforms_in_both_pacings",
+    ".venv/bin/lida conformance sensory_memory --secure deploy/secure/certs -- bin/native sensory_memory --tls":
+        "tests/conformance/test_native.py::"
+        "test_built_with_tls_it_conforms_in_the_secure_profile_and_without_tls_it_cannot_join",
     ".venv/bin/lida run --procfile Procfile.rust": "tests/conformance/test_native.py::test_the_mind_grips_with_it",
     ".venv/bin/lida top": "tests/cli/test_top.py::test_top_once_shows_every_module_alive_and_stepping",
     ".venv/bin/lida foxglove":

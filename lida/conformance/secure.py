@@ -1,0 +1,88 @@
+"""`lida conformance --secure DIR`: the candidate run in the secure profile (deploy/secure/).
+
+Each run gets a router of its own (router.json5 on a free port, access control from mind.toml),
+the candidate a client of it with its own certificate (client.json5, `{process}` its name, from
+DIR as `lida certs` makes it), and the harness a client showing the routers' certificate: it
+stands in for every other process, so it must put on every key, which only `lida-router` may.
+So a candidate passes only if it speaks TLS, shows a certificate of the profile's CA, and keeps
+to what its own certificate allows.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import zenoh
+
+from services.runtime.paths import ROOT
+from services.runtime.wiring import wiring
+from services.runtime.zenoh_session import free_port_base
+
+from ..certs import make
+
+SECURE = ROOT / "deploy" / "secure"
+CERTS = "deploy/secure/certs"
+PORT = "7447"
+ROUTER_START_S = 60.0
+
+
+def certificates(folder: Path) -> Path:
+    """`folder`, holding the profile's certificates for this checkout's mind (made there if it has no CA)."""
+    if not (folder / "ca.pem").is_file() or not all((folder / f"{p}.pem").is_file() for p in wiring().processes):
+        make(folder, wiring(), [])
+    return folder
+
+
+class SecureRouter:
+    """One run's router of the secure profile, and the two client configs that reach it."""
+
+    def __init__(self, certs: Path, folder: Path) -> None:
+        self.certs, self.port = certs, free_port_base(1)
+        folder.mkdir(parents=True, exist_ok=True)
+        router = self._profile("router.json5", folder)
+        self.candidate_config = self._profile("client.json5", folder)
+        self.log = folder / "router.log"
+        with open(self.log, "wb") as out:
+            self.proc = subprocess.Popen([sys.executable, "-m", "lida.router", str(router), "--mind",
+                                          str(ROOT / "mind.toml")], cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
+        self._wait_routing()
+
+    def _profile(self, name: str, folder: Path) -> Path:
+        text = (SECURE / name).read_text().replace(CERTS, str(self.certs)).replace(PORT, str(self.port))
+        path = folder / name
+        path.write_text(text)
+        return path
+
+    def _wait_routing(self) -> None:
+        deadline = time.monotonic() + ROUTER_START_S
+        while time.monotonic() < deadline and self.proc.poll() is None:
+            if "lida.router: routing with" in self.log.read_text(errors="replace"):
+                return
+            time.sleep(0.1)
+        self.close()
+        raise RuntimeError(f"the conformance run's router did not start:\n{self.log.read_text()[-2000:]}")
+
+    def harness_config(self) -> zenoh.Config:
+        """A client of this router showing the routers' certificate (CN lida-router: every key)."""
+        conf = zenoh.Config()
+        conf.insert_json5("mode", '"client"')
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        conf.insert_json5("connect/endpoints", json.dumps([f"tls/127.0.0.1:{self.port}"]))
+        conf.insert_json5("connect/timeout_ms", "30000")
+        conf.insert_json5("transport/link/tls", json.dumps({
+            "root_ca_certificate": str(self.certs / "ca.pem"), "connect_certificate": str(self.certs / "router.pem"),
+            "connect_private_key": str(self.certs / "router.key"), "enable_mtls": True}))
+        return conf
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()

@@ -177,3 +177,77 @@ def test_every_committed_trial_survives_twenty_kills_at_random_points(tmp_path, 
             assert len(rewards) in (reported + 1, reported + 2)
             rows = len(rewards)  # the next round numbers its trials on from here
         store.close()
+
+
+#: The SMS in its scenario (the whole mind in one process, its memory in a store on disk), saying after
+#: every 20 ticks what the store holds committed: errors remembered (their n summed) and rewards learned.
+SCENARIO = textwrap.dedent(
+    """
+    import sqlite3, sys
+    from pathlib import Path
+    from services.runtime.core import module_seed
+    from services.runtime.declarations import build, read
+    from services.runtime.inprocess import InProcessMind
+    from services.runtime.settings import from_env
+    from services.runtime.wiring import wiring
+    from services.sms.core import SmsCore
+    settings = from_env({"LIDA_SCENARIO": sys.argv[1]})
+    declaration, store = read(settings.scenario_file()), Path(sys.argv[2])
+    mind = InProcessMind.build(wiring(), declaration, seed=int(sys.argv[3]))
+    mind.cores["sms"] = SmsCore(build(SmsCore.Params, declaration.get("sms", {}), Path(sys.argv[1]), "sms"),
+                                module_seed(int(sys.argv[3]), "sms"), store_dir=store)
+    mind.__post_init__()
+    watch = sqlite3.connect(store / mind.cores["sms"].params.memory)
+    def committed(tick):
+        if tick % 20 == 0:
+            errors = watch.execute("SELECT COALESCE(SUM(n), 0) FROM errors").fetchone()[0]
+            rewards = watch.execute("SELECT COUNT(*) FROM rewards").fetchone()[0]
+            print(tick, errors, rewards, flush=True)
+    mind.run(10**7, on_tick=committed)
+    """
+)
+
+
+@pytest.mark.parametrize("scenario", ["lift", "push"])
+def test_the_sms_killed_twenty_times_in_its_scenario_keeps_every_committed_trial(tmp_path, scenario):
+    """The SMS of the lift (its memory of errors) and of the push (its rewards), SIGKILLed at 20 random
+    points of its scenario, each time again on the same store: the store opens whole every time, holding
+    at least what it had committed when last it said, and the next run goes on from there."""
+    import random
+
+    from services.sms.memory import SensoryMotorMemory
+
+    rng = random.Random(11)
+    store = tmp_path / "store"
+    floor = (0, 0)  # what the store must hold at least: errors remembered, rewards learned
+    grew = False
+    for round_ in range(20):
+        proc = subprocess.Popen([sys.executable, "-c", SCENARIO, scenario, str(store), str(round_)], cwd=ROOT,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, "PYTHONPATH": str(ROOT)})
+        said, target = floor, rng.randint(5, 60)  # reports (every 20 ticks) before the kill
+        try:
+            for _ in range(target):
+                line = proc.stdout.readline()
+                assert line, f"the mind died: {proc.stderr.read()[-2000:]}"
+                said = tuple(int(v) for v in line.split()[1:])
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+            for line in proc.stdout:  # what it said before the kill landed (a line cut short by it aside)
+                if len(line.split()) == 3 and line.endswith("\n"):
+                    said = tuple(int(v) for v in line.split()[1:])
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(10)
+        assert said[0] >= floor[0] and said[1] >= floor[1], (round_, said, floor)  # it went on from the store
+        memory = next(store.glob("*.sqlite"))
+        kept = SensoryMotorMemory(memory)
+        assert kept.check() == "ok"
+        errors = kept.db.execute("SELECT COALESCE(SUM(n), 0) FROM errors").fetchone()[0]
+        rewards = kept.db.execute("SELECT COUNT(*) FROM rewards").fetchone()[0]
+        kept.close()
+        assert errors >= said[0] and rewards >= said[1], (round_, (errors, rewards), said)
+        grew = grew or (errors, rewards) > floor
+        floor = (errors, rewards)
+    assert grew, f"the {scenario} SMS never wrote its memory: nothing was tested"

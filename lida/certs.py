@@ -181,3 +181,19 @@ def make(folder: Path, mind: Wiring, addresses: list[str], days: int = DAYS) -> 
     issue(folder, "observer", OBSERVER_CN, ca, days)
     (folder / "access_control.json5").write_text(json.dumps(access_control(mind), indent=2) + "\n")
     return ["ca", "router", *mind.processes, "observer"]
+
+
+def tls_client(port: int, folder: Path, stem: str) -> Any:
+    """A Zenoh client config of the router on loopback `port`, showing `folder`/`stem`.pem (the harness's,
+    a flooding peer's: processes of the mind read deploy/secure/client.json5 instead)."""
+    import zenoh  # noqa: PLC0415 - only the tools that open a session need it
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("connect/endpoints", json.dumps([f"tls/127.0.0.1:{port}"]))
+    conf.insert_json5("connect/timeout_ms", "30000")
+    conf.insert_json5("transport/link/tls", json.dumps({
+        "root_ca_certificate": str(folder / "ca.pem"), "connect_certificate": str(folder / f"{stem}.pem"),
+        "connect_private_key": str(folder / f"{stem}.key"), "enable_mtls": True}))
+    return conf

@@ -33,7 +33,7 @@ from services.runtime.paths import ROOT
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import free_port_base
 
-from .certs import make
+from .certs import make, tls_client
 
 AGENT = "flood"
 SECURE = ROOT / "deploy" / "secure"
@@ -73,18 +73,6 @@ def _downsampling(key: str) -> str:
     item = {"id": "step-rate", "flows": ["ingress"], "messages": ["put"],
             "rules": [{"key_expr": key, "freq": LIMIT_HZ}]}
     return f"  downsampling: [{json.dumps(item)}],"
-
-
-def _client(port: int, certs: Path) -> zenoh.Config:
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"client"')
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("connect/endpoints", json.dumps([f"tls/127.0.0.1:{port}"]))
-    conf.insert_json5("connect/timeout_ms", "30000")
-    conf.insert_json5("transport/link/tls", json.dumps({
-        "root_ca_certificate": str(certs / "ca.pem"), "connect_certificate": str(certs / f"{FLOODER}.pem"),
-        "connect_private_key": str(certs / f"{FLOODER}.key"), "enable_mtls": True}))
-    return conf
 
 
 def _flood(session: zenoh.Session, key: str, rate: float, stop: threading.Event, run: FloodRun) -> None:
@@ -130,7 +118,7 @@ def run_once(label: str, rate: float, ticks: int, limit: bool) -> FloodRun:
         procs["mind"] = subprocess.Popen([str(Path(sys.executable).with_name("honcho")), "start"], cwd=ROOT,
                                          env={**env, "ZENOH_CONFIG": str(client)}, stdout=logs["mind"],
                                          stderr=subprocess.STDOUT, start_new_session=True)
-        session = zenoh.open(_client(port, certs))
+        session = zenoh.open(tls_client(port, certs, FLOODER))
         started = threading.Event()
         watcher = session.declare_subscriber(f"lida/{AGENT}/sensory_memory/step", lambda _s: started.set())
         if not started.wait(START_TIMEOUT_S):

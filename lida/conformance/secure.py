@@ -10,7 +10,6 @@ to what its own certificate allows.
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import time
@@ -22,7 +21,7 @@ from services.runtime.paths import ROOT
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import free_port_base
 
-from ..certs import make
+from ..certs import make, tls_client
 
 SECURE = ROOT / "deploy" / "secure"
 CERTS = "deploy/secure/certs"
@@ -68,15 +67,7 @@ class SecureRouter:
 
     def harness_config(self) -> zenoh.Config:
         """A client of this router showing the routers' certificate (CN lida-router: every key)."""
-        conf = zenoh.Config()
-        conf.insert_json5("mode", '"client"')
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("connect/endpoints", json.dumps([f"tls/127.0.0.1:{self.port}"]))
-        conf.insert_json5("connect/timeout_ms", "30000")
-        conf.insert_json5("transport/link/tls", json.dumps({
-            "root_ca_certificate": str(self.certs / "ca.pem"), "connect_certificate": str(self.certs / "router.pem"),
-            "connect_private_key": str(self.certs / "router.key"), "enable_mtls": True}))
-        return conf
+        return tls_client(self.port, self.certs, "router")
 
     def close(self) -> None:
         if self.proc.poll() is None:

@@ -23,6 +23,16 @@ def _pids_of(pattern: str) -> list[int]:
     return [int(p) for p in out.split()]
 
 
+def _kill_mind(honcho: subprocess.Popen, agent: str) -> None:
+    """Whatever is left of a test's mind (its processes found by their LIDA_AGENT), gone; a frozen one too."""
+    if honcho.poll() is None:
+        os.killpg(honcho.pid, signal.SIGKILL)
+    for pid in _pids_of("-m (sim|services|recorder)"):
+        if env_of(pid).get("LIDA_AGENT") == agent:
+            os.kill(pid, signal.SIGCONT)
+            os.kill(pid, signal.SIGKILL)
+
+
 def test_a_killed_module_stops_the_set_and_the_recording_is_finished(tmp_path):
     recording = tmp_path / "killed.mcap"
     env = mind_env(free_port_base(9), LIDA_PACING="realtime", LIDA_TICKS="0", LIDA_RECORDING=str(recording),
@@ -39,11 +49,7 @@ def test_a_killed_module_stops_the_set_and_the_recording_is_finished(tmp_path):
         os.kill(victims[0], signal.SIGKILL)
         output, _ = honcho.communicate(timeout=30)
     finally:
-        if honcho.poll() is None:
-            os.killpg(honcho.pid, signal.SIGKILL)
-        for pid in _pids_of("-m (sim|services|recorder)"):
-            if env_of(pid).get("LIDA_AGENT") == "faults":
-                os.kill(pid, signal.SIGKILL)
+        _kill_mind(honcho, "faults")
     text = output.decode(errors="replace")
     assert "sms.1 stopped (rc=-9)" in text, text[-2000:]
     assert "recorder.1 stopped (rc=0)" in text, text[-2000:]
@@ -87,12 +93,7 @@ def test_a_lockstep_run_ends_only_once_the_recorder_has_written_it(tmp_path):
         honcho.wait(60)
         reader.join(10)
     finally:
-        if honcho.poll() is None:
-            os.killpg(honcho.pid, signal.SIGKILL)
-        for pid in _pids_of("-m (sim|services|recorder)"):
-            if env_of(pid).get("LIDA_AGENT") == "behind":
-                os.kill(pid, signal.SIGCONT)
-                os.kill(pid, signal.SIGKILL)
+        _kill_mind(honcho, "behind")
     text = b"".join(lines).decode(errors="replace")
     assert "recorder.1 stopped (rc=0)" in text, text[-3000:]
     assert metadata(recording)["lida.gaps"]["complete"] == "true"

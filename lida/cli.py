@@ -165,9 +165,15 @@ def _experiment(args: argparse.Namespace) -> int:
 
 
 def _params(args: argparse.Namespace) -> int:
-    from .params import render
+    from .params import render, render_markdown, write_markdown
 
-    print(render(args.module))
+    if args.write:
+        changed = write_markdown(args.write)
+        print(f"{args.write}: {'the parameter tables written' if changed else 'its parameter tables are current'}")
+    elif args.markdown:
+        print(render_markdown(), end="")
+    else:
+        print(render(args.module))
     return 0
 
 
@@ -335,6 +341,10 @@ def parser() -> argparse.ArgumentParser:
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")
     params.add_argument("module", nargs="?", help="only this module")
+    params.add_argument("--markdown", action="store_true",
+                        help="every module's as Markdown tables: key, type, default, meaning (PROTOCOL.md section 8)")
+    params.add_argument("--write", metavar="FILE",
+                        help="put those tables between FILE's markers (PROTOCOL.md: lida params --write PROTOCOL.md)")
     params.set_defaults(func=_params)
     timing = sub.add_parser("timing", help="the cognitive cycle's timing for a stimulus, from a recording")
     timing.add_argument("file")

@@ -74,3 +74,26 @@ def test_modules_waiting_on_a_lockstep_promise_stop_on_a_signal(tmp_path, signum
     print({name: f"{seconds:.2f} s rc {code}" for name, (seconds, code) in times.items()})
     assert all(code == 0 for _, code in times.values()), times
     assert all(seconds < BOUND_S for seconds, _ in times.values()), times
+
+
+@pytest.mark.parametrize("first, second", [(signal.SIGTERM, signal.SIGINT), (signal.SIGINT, signal.SIGTERM)],
+                         ids=["TERM-then-INT", "INT-then-TERM"])
+def test_the_recorder_signalled_again_while_it_finishes_its_file_still_finishes_it(tmp_path, first, second):
+    """The second signal lands while the recorder flushes (its 0.3 s of listening, the summary): it goes on
+    finishing, exits 0 and leaves a finished file, well inside honcho's 5 s."""
+    from recorder.reader import finished  # noqa: PLC0415
+
+    recording = tmp_path / "run.mcap"
+    env = mind_env(free_port_base(9), LIDA_RECORDING=str(recording), LIDA_AGENT="signals", LIDA_LOG_LEVEL="INFO")
+    proc, lines = start(procfile()["recorder"], env, tmp_path / "recorder.log")
+    try:
+        wait_for_line(lines, "recording lida/signals/** to", 60, "recorder")
+        proc.send_signal(first)
+        wait_for_line(lines, "finishing the recording", 10, "recorder")
+        seconds, code = stop_timed(proc, second)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    print(f"recorder, {signal.Signals(second).name} while finishing: gone {seconds:.2f} s after it, rc {code}")
+    assert code == 0 and seconds < BOUND_S
+    assert finished(recording)

@@ -389,7 +389,9 @@ def parser() -> argparse.ArgumentParser:
                              help="the candidate's command line, after --")
     conformance.add_argument("--recording", help="a lockstep recording of the whole mind (default: made once, here)")
     conformance.add_argument("--pacing", choices=["lockstep", "realtime", "both"], default="both")
-    conformance.add_argument("--scenario", default="grip", help="the reference run's scenario (default grip)")
+    conformance.add_argument("--scenario", default="all",
+                             help="the reference run's scenario: a name, a .toml, or all (default: every shipped "
+                                  "one, grip, lift, push and priming, each its own reference)")
     conformance.add_argument("--ticks", type=_positive, default=1500, help="the reference run's ticks (default 1500)")
     conformance.add_argument("--seed", type=int, default=0)
     conformance.add_argument("--out", default="out/conformance", help="reference and logs (default out/conformance)")

@@ -81,28 +81,64 @@ def run_pacing(plan: Plan, command: list[str], pacing: str, ticks: int, folder: 
     return outcome
 
 
+#: The scenarios `lida conformance` runs a candidate through unless given one: every shipped one.
+SHIPPED = ("grip", "lift", "push", "priming")
+
+
+def behaviors(path: Path) -> list[str]:
+    """The actions of the behaviors procedural memory selected in a recording, in the order first selected."""
+    from recorder.reader import read  # noqa: PLC0415 - only when reporting
+
+    seen: dict[str, None] = {}
+    for r in read(path):
+        if r.topic.endswith("/procedural/behavior") and isinstance(r.message.body, dict):
+            seen.setdefault(str(r.message.body.get("action")), None)
+    return list(seen)
+
+
 def main(module: str, command: list[str], recording: Path | None, pacings: list[str], ticks: int,
          scenario: str, seed: int, out: Path, secure: Path | None = None) -> int:
-    """Run the candidate in each pacing and print the verdicts; 0 when it conforms."""
+    """Run the candidate in each pacing of each scenario (every shipped one unless `scenario` or `recording`
+    names one) and print the verdicts; 0 when it conforms in all."""
     if not command:
         print("lida conformance: give the candidate's command after --, e.g. "
               "lida conformance sensory_memory -- bin/native sensory_memory", file=sys.stderr)
         return 2
+    if secure is not None:
+        secure = certificates(secure)
+    scenarios = list(SHIPPED) if recording is None and scenario == "all" else [scenario]
+    failed = 0
+    for name in scenarios:
+        code = _scenario(module, command, recording, pacings, ticks, name, seed, out, secure)
+        if code == 2:
+            return 2
+        failed += code
+    if len(scenarios) > 1:
+        print(f"conformance {module}: {'conforms' if not failed else 'does not conform'} in "
+              f"{len(scenarios) - failed} of {len(scenarios)} scenarios ({', '.join(scenarios)})")
+    return 1 if failed else 0
+
+
+def _scenario(module: str, command: list[str], recording: Path | None, pacings: list[str], ticks: int,
+              scenario: str, seed: int, out: Path, secure: Path | None) -> int:
+    """One scenario's runs: 0 when the candidate conforms in each pacing, 1 when not, 2 when it cannot be run."""
     try:
         path = recording or reference(scenario, ticks, seed, out)
         plan = load(path, module, out)
     except PlanError as exc:
         print(f"lida conformance: {exc}", file=sys.stderr)
         return 2
+    exercised = ", ".join(behaviors(path)) or "none"
     print(f"conformance {module}: {' '.join(command)}\n  reference {path} ({plan.run['scenario']}, "
-          f"{plan.ticks} ticks, {sum(len(v) for v in plan.outputs.values())} outputs)")
+          f"{plan.ticks} ticks, {sum(len(v) for v in plan.outputs.values())} outputs; behaviors selected: "
+          f"{exercised})")
     if secure is not None:
-        secure = certificates(secure)
         print(f"  in the secure profile: TLS, a router with access control, certificates in {secure}")
     failed = 0
+    folder = out / (f"{module}-{Path(plan.scenario).stem}" if recording is None else module)
     for pacing in pacings:
         length = plan.ticks if pacing == "lockstep" else min(plan.ticks, REALTIME_TICKS)
-        outcome = run_pacing(plan, command, pacing, length, out / f"{module}-{pacing}", secure)
+        outcome = run_pacing(plan, command, pacing, length, Path(f"{folder}-{pacing}"), secure)
         figures = ", ".join(f"{k} {v}" for k, v in outcome.figures.items())
         print(f"  {pacing}: {'ok' if outcome.ok else 'FAILED'} ({figures})")
         for line in outcome.failures[:SHOWN]:
@@ -110,5 +146,5 @@ def main(module: str, command: list[str], recording: Path | None, pacings: list[
         if len(outcome.failures) > SHOWN:
             print(f"    ... and {len(outcome.failures) - SHOWN} more")
         failed += not outcome.ok
-    print(f"conformance {module}: {'conforms' if not failed else 'does not conform'}")
+    print(f"conformance {module}: {'conforms' if not failed else 'does not conform'} ({plan.run['scenario']})")
     return 1 if failed else 0

@@ -87,15 +87,19 @@ def test_usage_errors_are_refused_plainly(grip_reference, tmp_path):
 
 
 def test_the_readme_recipe_records_its_own_reference(tmp_path):
-    """As README.md gives it (with --out kept out of the checkout): the reference is made, then reused."""
+    """As README.md gives it (with --out kept out of the checkout): a reference per shipped scenario is made,
+    then reused."""
     args = [LIDA, "conformance", "sensory_memory", "--out", str(tmp_path), "--ticks", "600", "--",
             ".venv/bin/python", "-m", "services.sensory_memory.main"]
-    first = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    first = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=1200)
     assert first.returncode == 0, first.stdout + first.stderr
-    assert "recording the reference (grip, lockstep, 600 ticks)" in first.stderr
-    assert (tmp_path / "reference-grip-600-seed0.mcap").exists()
+    for scenario in ("grip", "lift", "push", "priming"):  # every shipped scenario, each its own reference
+        assert f"recording the reference ({scenario}, lockstep, 600 ticks)" in first.stderr
+        assert (tmp_path / f"reference-{scenario}-600-seed0.mcap").exists()
+        assert f"conformance sensory_memory: conforms ({scenario})" in first.stdout
+    assert "behaviors selected: grip" in first.stdout and "conforms in 4 of 4 scenarios" in first.stdout
     again = subprocess.run([*args[:3], "--pacing", "lockstep", *args[3:]], cwd=ROOT, capture_output=True,
-                           text=True, timeout=300)
+                           text=True, timeout=1200)
     assert again.returncode == 0 and "recording the reference" not in again.stderr
 
 

@@ -12,7 +12,11 @@ def called(monkeypatch) -> list[tuple]:
     seen: list[tuple] = []
     import lida.conformance
 
-    monkeypatch.setattr(lida.conformance, "main", lambda module, command, *rest: seen.append((module, command)) or 0)
+    def main(module: str, command: list[str], *rest: object, **options: object) -> int:
+        seen.append((module, command))
+        return 0
+
+    monkeypatch.setattr(lida.conformance, "main", main)
     return seen
 
 

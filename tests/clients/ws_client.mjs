@@ -3,6 +3,7 @@
 // channel's schema (protobuf through the advertised descriptors, JSON by parsing), until every
 // wanted topic has come or the time is up. Prints one JSON summary.
 //   node ws_client.mjs ws://127.0.0.1:PORT TIMEOUT_S TOPIC...
+import { connect } from "node:net";
 import WebSocket from "ws";
 import wsProtocol from "@foxglove/ws-protocol";
 import protobuf from "protobufjs";
@@ -35,6 +36,21 @@ function decoder(channel) {
   };
 }
 
+// The bridge may still be starting: wait until its port takes a connection (until the deadline).
+const deadline = Date.now() + Number(timeoutS) * 1000;
+const { hostname, port } = new URL(url);
+for (;;) {
+  const up = await new Promise((resolve) => {
+    const socket = connect(Number(port), hostname, () => {
+      socket.end();
+      resolve(true);
+    });
+    socket.on("error", () => resolve(false));
+  });
+  if (up || Date.now() > deadline) break;
+  await new Promise((resolve) => setTimeout(resolve, 200));
+}
+
 const done = new Promise((resolve) => {
   const ws = new WebSocket(url, [SUBPROTOCOL]);
   ws.on("open", () => (subprotocol = ws.protocol));
@@ -43,7 +59,7 @@ const done = new Promise((resolve) => {
     client.close();
     resolve();
   };
-  const timer = setTimeout(finish, Number(timeoutS) * 1000);
+  const timer = setTimeout(finish, Math.max(0, deadline - Date.now()));
   client.on("error", (error) => failures.push(`client: ${error.message ?? error}`));
   client.on("advertise", (advertised) => {
     for (const channel of advertised) {

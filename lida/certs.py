@@ -183,6 +183,20 @@ def make(folder: Path, mind: Wiring, addresses: list[str], days: int = DAYS) -> 
     return ["ca", "router", *mind.processes, "observer"]
 
 
+SECURE_PROFILE = Path(__file__).resolve().parents[1] / "deploy" / "secure"
+
+
+def profile(name: str, folder: Path, certs: Path, port: int, extra: str = "") -> Path:
+    """A copy in `folder` of deploy/secure/`name` naming `certs` and listening or connecting on loopback `port`
+    (`extra`: json5 entries added to its top level); its path."""
+    text = (SECURE_PROFILE / name).read_text().replace("deploy/secure/certs", str(certs)).replace("7447", str(port))
+    if extra:
+        text = text[: text.rindex("}")] + extra + "\n}\n"
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
 def tls_client(port: int, folder: Path, stem: str) -> Any:
     """A Zenoh client config of the router on loopback `port`, showing `folder`/`stem`.pem (the harness's,
     a flooding peer's: processes of the mind read deploy/secure/client.json5 instead)."""

@@ -33,12 +33,9 @@ from services.runtime.paths import ROOT
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import free_port_base
 
-from .certs import make, tls_client
+from .certs import make, profile, tls_client
 
 AGENT = "flood"
-SECURE = ROOT / "deploy" / "secure"
-CERTS = "deploy/secure/certs"
-PORT = "7447"
 FLOODER = "perception"  # whose certificate the flooding peer holds
 GARBAGE = b"\xc1 not an envelope"
 LIMIT_HZ = 1000.0  # per link and step key: ten times the fastest step at rate 1, twice at rate 5
@@ -58,15 +55,6 @@ class FloodRun:
     flooder_cpu_s: float = 0.0  # of which the flooding peer's (this process)
     rc: int | None = None
     folder: str = ""
-
-
-def _profile(name: str, folder: Path, certs: Path, port: int, extra: str = "") -> Path:
-    text = (SECURE / name).read_text().replace(CERTS, str(certs)).replace(PORT, str(port))
-    if extra:
-        text = text[: text.rindex("}")] + extra + "\n}\n"
-    path = folder / name
-    path.write_text(text)
-    return path
 
 
 def _downsampling(key: str) -> str:
@@ -102,8 +90,8 @@ def run_once(label: str, rate: float, ticks: int, limit: bool) -> FloodRun:
     make(certs, mind, [])
     port = free_port_base(1)
     key = f"lida/{AGENT}/{FLOODER}/step"
-    router = _profile("router.json5", folder, certs, port, _downsampling("lida/*/*/step") if limit else "")
-    client = _profile("client.json5", folder, certs, port)
+    router = profile("router.json5", folder, certs, port, _downsampling("lida/*/*/step") if limit else "")
+    client = profile("client.json5", folder, certs, port)
     recording = folder / "run.mcap"
     env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_") and k != "ZENOH_CONFIG"}
     env.update(LIDA_AGENT=AGENT, LIDA_PACING="realtime", LIDA_TICKS=str(ticks), LIDA_RECORDING=str(recording),

@@ -21,11 +21,8 @@ from services.runtime.paths import ROOT
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import free_port_base
 
-from ..certs import make, tls_client
+from ..certs import make, profile, tls_client
 
-SECURE = ROOT / "deploy" / "secure"
-CERTS = "deploy/secure/certs"
-PORT = "7447"
 ROUTER_START_S = 60.0
 
 
@@ -42,19 +39,13 @@ class SecureRouter:
     def __init__(self, certs: Path, folder: Path) -> None:
         self.certs, self.port = certs, free_port_base(1)
         folder.mkdir(parents=True, exist_ok=True)
-        router = self._profile("router.json5", folder)
-        self.candidate_config = self._profile("client.json5", folder)
+        router = profile("router.json5", folder, certs, self.port)
+        self.candidate_config = profile("client.json5", folder, certs, self.port)
         self.log = folder / "router.log"
         with open(self.log, "wb") as out:
             self.proc = subprocess.Popen([sys.executable, "-m", "lida.router", str(router), "--mind",
                                           str(ROOT / "mind.toml")], cwd=ROOT, stdout=out, stderr=subprocess.STDOUT)
         self._wait_routing()
-
-    def _profile(self, name: str, folder: Path) -> Path:
-        text = (SECURE / name).read_text().replace(CERTS, str(self.certs)).replace(PORT, str(self.port))
-        path = folder / name
-        path.write_text(text)
-        return path
 
     def _wait_routing(self) -> None:
         deadline = time.monotonic() + ROUTER_START_S

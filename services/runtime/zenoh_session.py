@@ -97,8 +97,6 @@ def from_file(path: str, process: str) -> zenoh.Config:
         text = Path(path).read_text()
     except OSError as exc:
         raise SessionError(f"ZENOH_CONFIG={path}: cannot read it ({exc.strerror})") from None
-    if PROCESS not in text:
-        return zenoh.Config.from_file(path)
     return zenoh.Config.from_json5(text.replace(PROCESS, process))
 
 

@@ -16,7 +16,7 @@ import pytest
 
 from recorder.reader import finished, read
 from recorder.replay import replay
-from tests.support.procs import ROOT, free_port_base, mind_env, start, stop_timed, unreachable_router, wait_for_line
+from tests.support.procs import ROOT, free_port_base, mind_env, stopped_once_said, unreachable_router
 
 from .conftest import LIDA, conformance
 
@@ -130,12 +130,7 @@ def test_waiting_for_its_router_it_says_so_and_stops_on_a_signal(built, tmp_path
     env = mind_env(free_port_base(9), ZENOH_CONFIG=str(unreachable_router(tmp_path)), LIDA_AGENT="signals",
                    LIDA_LOG_LEVEL="INFO")
     for signum in (signal.SIGTERM, signal.SIGINT):
-        proc, lines = start(f"exec {NATIVE} sensory_memory", env, tmp_path / f"native.{signum}.log")
-        try:
-            wait_for_line(lines, "waiting for Zenoh to connect (client of tcp/127.0.0.1:", 60, "sensory_memory")
-            seconds, code = stop_timed(proc, signum)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
+        seconds, code = stopped_once_said(f"exec {NATIVE} sensory_memory", env, tmp_path / f"native.{signum}.log",
+                                          "waiting for Zenoh to connect (client of tcp/127.0.0.1:", signum)
         print(f"{signal.Signals(signum).name}: stopped after {seconds:.2f} s, rc {code}")
         assert code == 0 and seconds < 5.0

@@ -13,7 +13,15 @@ import signal
 import pytest
 
 from tests.support.mind import Mind, procfile
-from tests.support.procs import free_port_base, mind_env, start, stop_timed, unreachable_router, wait_for_line
+from tests.support.procs import (
+    free_port_base,
+    mind_env,
+    start,
+    stop_timed,
+    stopped_once_said,
+    unreachable_router,
+    wait_for_line,
+)
 
 pytestmark = pytest.mark.e2e
 
@@ -85,15 +93,8 @@ def test_the_recorder_signalled_again_while_it_finishes_its_file_still_finishes_
 
     recording = tmp_path / "run.mcap"
     env = mind_env(free_port_base(9), LIDA_RECORDING=str(recording), LIDA_AGENT="signals", LIDA_LOG_LEVEL="INFO")
-    proc, lines = start(procfile()["recorder"], env, tmp_path / "recorder.log")
-    try:
-        wait_for_line(lines, "recording lida/signals/** to", 60, "recorder")
-        proc.send_signal(first)
-        wait_for_line(lines, "finishing the recording", 10, "recorder")
-        seconds, code = stop_timed(proc, second)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    seconds, code = stopped_once_said(procfile()["recorder"], env, tmp_path / "recorder.log",
+                                      "recording lida/signals/** to", second, before=(first, "finishing the recording"))
     print(f"recorder, {signal.Signals(second).name} while finishing: gone {seconds:.2f} s after it, rc {code}")
     assert code == 0 and seconds < BOUND_S
     assert finished(recording)

@@ -127,3 +127,19 @@ def stop_timed(proc: subprocess.Popen, signum: int) -> tuple[float, int]:
         proc.wait()
         return float("inf"), -9
     return time.monotonic() - sent, code
+
+
+def stopped_once_said(command: str, env: dict[str, str], log: Path, said: str, signum: int,
+                      before: tuple[int, str] | None = None) -> tuple[float, int]:
+    """Start a Procfile line, wait until it says `said` (and, with `before`, send that signal and wait until
+    it says that text), then send `signum`: (seconds until it was gone, its exit code)."""
+    proc, lines = start(command, env, log)
+    try:
+        wait_for_line(lines, said, 60, log.stem)
+        if before is not None:
+            proc.send_signal(before[0])
+            wait_for_line(lines, before[1], 30, log.stem)
+        return stop_timed(proc, signum)
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -74,6 +74,10 @@ def config(settings: Settings, process: str, names: list[str]) -> zenoh.Config:
     conf = zenoh.Config()
     conf.insert_json5("mode", '"peer"')
     conf.insert_json5("scouting/multicast/enabled", "false")
+    # Zenoh's default holds zenoh.open half a second for scouting (`scouting/delay`), which with
+    # multicast off finds nothing: without it a process started again rejoins in well under a second.
+    # The start-up barrier (alive tokens), not the open, says when the mind is there.
+    conf.insert_json5("scouting/delay", "0")
     listen = [f"tcp/127.0.0.1:{ports[process]}"] if process in ports else []
     connect = [f"tcp/127.0.0.1:{port}" for name, port in ports.items() if name != process]
     conf.insert_json5("listen/endpoints", json.dumps(listen))

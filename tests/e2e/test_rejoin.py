@@ -22,6 +22,10 @@ from tests.support.mind import START_TIMEOUT_S, Mind
 
 pytestmark = pytest.mark.e2e
 
+# every module of the mind but the clock (a new sim is a new world; docs/faults.md), the SMS last:
+# its long-term memory is checked across the kill
+REJOINERS = ("sensory_memory", "perception", "workspace", "global_workspace", "procedural", "sms")
+
 
 def _memory(store: Path) -> tuple[str, set[tuple]]:
     """The SMS's long-term memory: its integrity check and every row of every table."""
@@ -51,13 +55,11 @@ def test_a_killed_module_started_again_rejoins_a_realtime_mind_at_the_current_ti
     try:
         mind.start_all()
         mind.wait(lambda: mind.clock_tick() >= 3000, START_TIMEOUT_S, "the realtime mind to reach tick 3000")
-        for victim in ("procedural", "sms"):
+        for victim in REJOINERS:
             mind.kill(victim)
-            # the SMS comes back past HORIZON: its first clock is a late one, held until the next agrees,
+            # a module comes back past HORIZON: its first clock is a late one, held until the next agrees,
             # and the data that come before it cannot be judged by a time it does not have yet (rule 6)
-            back_at = mind.clock_tick() + 500
-            if victim == "sms":
-                back_at = max(back_at, HORIZON + 1000)
+            back_at = max(mind.clock_tick() + 500, HORIZON + 1000)
             mind.wait(lambda: mind.clock_tick() >= back_at, 30, "the others to run on")  # noqa: B023
             memory_before = _memory(mind.folder / "store") if victim == "sms" else None
             tick_at_start = mind.clock_tick()
@@ -77,8 +79,8 @@ def test_a_killed_module_started_again_rejoins_a_realtime_mind_at_the_current_ti
                 integrity, rows = _memory(mind.folder / "store")
                 assert integrity == "ok"
                 assert memory_before[1] <= rows, "the SMS's long-term memory lost rows across the kill"
-        # the mind's other modules took the new incarnations' seqs from 0 and counted nothing invalid
-        for module in ("sensory_memory", "perception", "workspace", "global_workspace"):
+        # the mind's modules took the new incarnations' seqs from 0 and counted nothing invalid
+        for module in REJOINERS:
             last = mind.last(f"/{module}/health")
             assert last is not None and last.body["invalid"] == 0, (module, last and last.body)
         codes = mind.stop()

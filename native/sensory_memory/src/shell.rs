@@ -915,6 +915,8 @@ fn config(settings: &Settings, names: &[String]) -> Result<zenoh::Config, String
     };
     set(&mut conf, "mode", "\"peer\"")?;
     set(&mut conf, "scouting/multicast/enabled", "false")?;
+    // no half second of scouting in zenoh::open: as services/runtime/zenoh_session.py:config
+    set(&mut conf, "scouting/delay", "0")?;
     set(&mut conf, "listen/endpoints", &serde_json::to_string(&listen).unwrap())?;
     set(&mut conf, "connect/endpoints", &serde_json::to_string(&connect).unwrap())?;
     set(&mut conf, "connect/retry", r#"{"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 2}"#)?;

@@ -67,7 +67,7 @@ def _run(args: argparse.Namespace) -> int:
     sys.stdout.flush()
     recording = settings.recording_path()
     if recording.is_file():
-        from .summary import facts, format_summary
+        from .recordings.summary import facts, format_summary
 
         print("\n" + format_summary(facts(recording)), flush=True)
     else:
@@ -87,14 +87,14 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _inspect(args: argparse.Namespace) -> int:
-    from recorder.inspect import format_summary, summary
+    from lida.recordings.inspect import format_summary, summary
 
     print(format_summary(summary(Path(args.file))))
     return 0
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from recorder.replay import Recording, replay
+    from lida.recordings.replay import Recording, replay
 
     modules = args.module or Recording.open(Path(args.file)).wiring().names
     failed = 0
@@ -147,25 +147,50 @@ def _experiment(args: argparse.Namespace) -> int:
         raise SystemExit("lida experiment: --jobs is the lift and push experiments'")
     if args.name != "push" and (args.seeds is not None or args.layout):
         raise SystemExit("lida experiment: --seeds and --layout are the push experiment's")
-    given = [f"--{k.replace('_', '-')}" for k in ("trials", "control_trials", "rate", "pacing", "no_ablations")
-             if getattr(args, k)]
+    given = [
+        f"--{k.replace('_', '-')}"
+        for k in ("trials", "control_trials", "rate", "pacing", "no_ablations")
+        if getattr(args, k)
+    ]
     if args.name != "priming" and given:
         raise SystemExit(f"lida experiment: {', '.join(given)} belong to the priming experiment")
     if args.name == "priming":
         pacings = None if args.pacing in (None, "both") else (args.pacing,)
-        return priming.main(out, args.quick, args.seed, args.port, args.replot, args.trials, args.control_trials,
-                            args.rate, pacings, not args.no_ablations, args.fresh)
+        return priming.main(
+            out,
+            args.quick,
+            args.seed,
+            args.port,
+            args.replot,
+            args.trials,
+            args.control_trials,
+            args.rate,
+            pacings,
+            not args.no_ablations,
+            args.fresh,
+        )
     if args.name == "lift":
-        return lift.main(out, args.quick, args.seed, args.port, args.replot, args.blocks, args.repetitions, args.jobs,
-                         args.unit or lift.UNIT, args.fresh)
+        return lift.main(
+            out,
+            args.quick,
+            args.seed,
+            args.port,
+            args.replot,
+            args.blocks,
+            args.repetitions,
+            args.jobs,
+            args.unit or lift.UNIT,
+            args.fresh,
+        )
     if args.name == "push":
-        return push.main(out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs, args.layout,
-                         args.fresh)
+        return push.main(
+            out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs, args.layout, args.fresh
+        )
     return grip.main(out, args.quick, args.seed, args.port, args.replot, args.fresh)
 
 
 def _params(args: argparse.Namespace) -> int:
-    from .params import render, render_markdown, write_markdown
+    from .protocol.params import render, render_markdown, write_markdown
 
     if args.write:
         changed = write_markdown(args.write)
@@ -178,7 +203,7 @@ def _params(args: argparse.Namespace) -> int:
 
 
 def _timing(args: argparse.Namespace) -> int:
-    from recorder.timing import cycle_timing
+    from lida.recordings.timing import cycle_timing
 
     timing = cycle_timing(Path(args.file), args.stimulus)
     print(timing.report())
@@ -186,7 +211,7 @@ def _timing(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from recorder.export import to_csv, to_json_mcap
+    from lida.recordings.export import to_csv, to_json_mcap
 
     if args.json:
         to_json_mcap(Path(args.file), Path(args.json))
@@ -195,7 +220,7 @@ def _export(args: argparse.Namespace) -> int:
         to_csv(Path(args.file), Path(args.csv))
         print(f"wrote {args.csv}/")
     if args.foxglove:
-        from recorder.foxglove import to_foxglove
+        from lida.recordings.foxglove import to_foxglove
 
         to_foxglove(Path(args.file), Path(args.foxglove), runtime=args.all)
         print(f"wrote {args.foxglove}")
@@ -206,7 +231,7 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _recover(args: argparse.Namespace) -> int:
-    from recorder.export import recover
+    from lida.recordings.export import recover
 
     recover(Path(args.file), Path(args.out))
     print(f"wrote {args.out}")
@@ -216,7 +241,7 @@ def _recover(args: argparse.Namespace) -> int:
 def _certs(args: argparse.Namespace) -> int:
     from services.runtime.wiring import WiringError, wiring
 
-    from .certs import make
+    from .deploy.certs import make
 
     try:
         mind = wiring(Path(args.mind)) if args.mind else wiring()
@@ -225,41 +250,51 @@ def _certs(args: argparse.Namespace) -> int:
         return 2
     folder = Path(args.dir)
     stems = make(folder, mind, args.address, args.days)
-    print(f"wrote {', '.join(stems)} (.pem, .key) and access_control.json5 to {folder}; "
-          f"the routers' certificate names localhost, 127.0.0.1{''.join(', ' + a for a in args.address)}")
+    print(
+        f"wrote {', '.join(stems)} (.pem, .key) and access_control.json5 to {folder}; "
+        f"the routers' certificate names localhost, 127.0.0.1{''.join(', ' + a for a in args.address)}"
+    )
     return 0
 
 
 def _conformance(args: argparse.Namespace) -> int:
-    from .conformance import main as conformance
+    from .protocol.conformance import main as conformance
 
     command = getattr(args, "candidate", None)
     if not command:
-        raise SystemExit("lida conformance: put the candidate's command after --, e.g. "
-                         "lida conformance sensory_memory -- bin/native sensory_memory")
+        raise SystemExit(
+            "lida conformance: put the candidate's command after --, e.g. "
+            "lida conformance sensory_memory -- bin/native sensory_memory"
+        )
     if args.command_line:  # what came between MODULE and --: lida's options, or a command missing its --
-        raise SystemExit(f"lida conformance: unexpected {' '.join(args.command_line)!r} before --; options go "
-                         "before MODULE or after it, the candidate's command after --")
+        raise SystemExit(
+            f"lida conformance: unexpected {' '.join(args.command_line)!r} before --; options go "
+            "before MODULE or after it, the candidate's command after --"
+        )
     pacings = ["lockstep", "realtime"] if args.pacing == "both" else [args.pacing]
     recording = Path(args.recording) if args.recording else None
     secure = Path(args.secure) if args.secure else None
-    return conformance(args.module, command, recording, pacings, args.ticks, args.scenario, args.seed, Path(args.out),
-                       secure=secure)
+    return conformance(
+        args.module, command, recording, pacings, args.ticks, args.scenario, args.seed, Path(args.out), secure=secure
+    )
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from .bench import main as bench
+    from .bench.speed import main as bench
 
     return bench(args)
 
 
 # Commands that parse their own arguments: name -> (module with main(argv) -> int, help).
 OWN_PARSERS = {
-    "vectors": ("lida.vectors", "write or check the shared test vectors (protocol/vectors)"),
-    "summary": ("lida.summary", "what a run did, from its recording: behaviors, broadcasts, plans, the outcome"),
-    "top": ("lida.top", "a live view of a running mind in the terminal (read only)"),
-    "foxglove": ("lida.foxglove_live", "stream a running mind to the Foxglove app (WebSocket)"),
-    "render": ("lida.render", "draw a recorded run, the arm and the object, to an MP4 or a GIF"),
+    "vectors": ("lida.protocol.vectors", "write or check the shared test vectors (protocol/vectors)"),
+    "summary": (
+        "lida.recordings.summary",
+        "what a run did, from its recording: behaviors, broadcasts, plans, the outcome",
+    ),
+    "top": ("lida.live.top", "a live view of a running mind in the terminal (read only)"),
+    "foxglove": ("lida.live.bridge", "stream a running mind to the Foxglove app (WebSocket)"),
+    "render": ("lida.recordings.render", "draw a recorded run, the arm and the object, to an MP4 or a GIF"),
 }
 
 
@@ -312,9 +347,10 @@ def parser() -> argparse.ArgumentParser:
     )
     experiment.add_argument("--seeds", type=_positive, help="push: agents per condition (default 10; --quick 1)")
     experiment.add_argument(
-        "--layout", action="append",
+        "--layout",
+        action="append",
         help="push: run this layout of the arena only (repeatable; default all: fig23, dense, central, walls, ahead; "
-             "--quick fig23)",
+        "--quick fig23)",
     )
     experiment.add_argument("--jobs", type=_positive, default=1, help="lift, push: minds run at once (2 suit 2 cores)")
     experiment.add_argument(
@@ -334,17 +370,24 @@ def parser() -> argparse.ArgumentParser:
         "--pacing", choices=["realtime", "lockstep", "both"], help="priming: which pacings to run (default both)"
     )
     experiment.add_argument(
-        "--no-ablations", action="store_true",
+        "--no-ablations",
+        action="store_true",
         help="priming: leave out the ablations (no tension growth; a slower conscious path; a fixed maximal force), "
-             "lockstep condition sets",
+        "lockstep condition sets",
     )
     experiment.set_defaults(func=_experiment)
     params = sub.add_parser("params", help="every module's parameters: key, default, meaning")
     params.add_argument("module", nargs="?", help="only this module")
-    params.add_argument("--markdown", action="store_true",
-                        help="every module's as Markdown tables: key, type, default, meaning (PROTOCOL.md section 8)")
-    params.add_argument("--write", metavar="FILE",
-                        help="put those tables between FILE's markers (PROTOCOL.md: lida params --write PROTOCOL.md)")
+    params.add_argument(
+        "--markdown",
+        action="store_true",
+        help="every module's as Markdown tables: key, type, default, meaning (PROTOCOL.md section 8)",
+    )
+    params.add_argument(
+        "--write",
+        metavar="FILE",
+        help="put those tables between FILE's markers (PROTOCOL.md: lida params --write PROTOCOL.md)",
+    )
     params.set_defaults(func=_params)
     timing = sub.add_parser("timing", help="the cognitive cycle's timing for a stimulus, from a recording")
     timing.add_argument("file")
@@ -368,12 +411,17 @@ def parser() -> argparse.ArgumentParser:
         help="the secure profile's certificates: a CA, the routers', one per process of mind.toml, an observer's",
         description="Write into DIR a CA (kept if DIR has one), the routers' certificate (CN lida-router), one "
         "certificate per process of mind.toml (CN = the process's name) and an observer's (CN lida-observer), "
-        "and the routers' access control generated from mind.toml (access_control.json5; python -m lida.router "
+        "and the routers' access control generated from mind.toml (access_control.json5; python -m lida.deploy.router "
         "CONFIG --mind mind.toml generates the same at start). Keys are written mode 0600.",
     )
     certs.add_argument("dir", metavar="DIR", help="where to write them (deploy/secure/certs is what the profile names)")
-    certs.add_argument("--address", action="append", default=[], metavar="ADDRESS",
-                       help="an IP address or DNS name the routers are reached at besides localhost (repeatable)")
+    certs.add_argument(
+        "--address",
+        action="append",
+        default=[],
+        metavar="ADDRESS",
+        help="an IP address or DNS name the routers are reached at besides localhost (repeatable)",
+    )
     certs.add_argument("--mind", metavar="FILE", help="the mind's graph (default: mind.toml of this checkout)")
     certs.add_argument("--days", type=_positive, default=825, help="how long the certificates last (default 825)")
     certs.set_defaults(func=_certs)
@@ -385,19 +433,26 @@ def parser() -> argparse.ArgumentParser:
         "survival of bad input. Example: lida conformance sensory_memory -- bin/native sensory_memory",
     )
     conformance.add_argument("module", help="the module it replaces (a name in mind.toml)")
-    conformance.add_argument("command_line", nargs="*", metavar="-- COMMAND...",
-                             help="the candidate's command line, after --")
+    conformance.add_argument(
+        "command_line", nargs="*", metavar="-- COMMAND...", help="the candidate's command line, after --"
+    )
     conformance.add_argument("--recording", help="a lockstep recording of the whole mind (default: made once, here)")
     conformance.add_argument("--pacing", choices=["lockstep", "realtime", "both"], default="both")
-    conformance.add_argument("--scenario", default="all",
-                             help="the reference run's scenario: a name, a .toml, or all (default: every shipped "
-                                  "one, grip, lift, push and priming, each its own reference)")
+    conformance.add_argument(
+        "--scenario",
+        default="all",
+        help="the reference run's scenario: a name, a .toml, or all (default: every shipped "
+        "one, grip, lift, push and priming, each its own reference)",
+    )
     conformance.add_argument("--ticks", type=_positive, default=1500, help="the reference run's ticks (default 1500)")
     conformance.add_argument("--seed", type=int, default=0)
     conformance.add_argument("--out", default="out/conformance", help="reference and logs (default out/conformance)")
-    conformance.add_argument("--secure", metavar="DIR",
-                             help="run the candidate in the secure profile (TLS, its own certificate, a router with "
-                                  "access control): certificates from DIR, made there by lida certs if it has none")
+    conformance.add_argument(
+        "--secure",
+        metavar="DIR",
+        help="run the candidate in the secure profile (TLS, its own certificate, a router with "
+        "access control): certificates from DIR, made there by lida certs if it has none",
+    )
     conformance.set_defaults(func=_conformance)
     for name, (_, text) in OWN_PARSERS.items():
         sub.add_parser(name, help=text + "; see --help")
@@ -405,10 +460,18 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--ticks", type=int, default=5000, help="lockstep ticks of the grip scenario (default 5000)")
     bench.add_argument("--messages", type=int, default=2000, help="messages for the latency test (default 2000)")
     bench.add_argument("--realtime-s", type=float, default=10.0, help="simulated seconds of each realtime run")
-    bench.add_argument("--repeat", type=_positive, default=3,
-                       help="runs of each measure the targets are taken from, as their median (default 3)")
-    bench.add_argument("--priming-rate", type=float, default=4.0,
-                       help="LIDA_RATE of the realtime priming run whose largest lag is reported (default 4)")
+    bench.add_argument(
+        "--repeat",
+        type=_positive,
+        default=3,
+        help="runs of each measure the targets are taken from, as their median (default 3)",
+    )
+    bench.add_argument(
+        "--priming-rate",
+        type=float,
+        default=4.0,
+        help="LIDA_RATE of the realtime priming run whose largest lag is reported (default 4)",
+    )
     bench.add_argument(
         "--reliability",
         type=int,
@@ -417,18 +480,31 @@ def parser() -> argparse.ArgumentParser:
         help="instead: N realtime grips (seeds 1..N) and how many lift",
     )
     bench.add_argument("--reliability-ticks", type=int, default=4000, help="ticks of each reliability run")
-    bench.add_argument("--recordings", type=int, default=0, metavar="N",
-                       help="instead: N runs of `lida run` in each pacing beside a CPU-bound process, and how many "
-                            "recordings are finished, recovered or lost")
+    bench.add_argument(
+        "--recordings",
+        type=int,
+        default=0,
+        metavar="N",
+        help="instead: N runs of `lida run` in each pacing beside a CPU-bound process, and how many "
+        "recordings are finished, recovered or lost",
+    )
     bench.add_argument("--recordings-ticks", type=int, default=4000, help="ticks of each --recordings run")
-    bench.add_argument("--flood", type=float, default=0.0, metavar="RATE",
-                       help="instead: the realtime mind in the secure profile, without and with a peer holding "
-                            "perception's certificate putting RATE messages a second on perception's step key")
+    bench.add_argument(
+        "--flood",
+        type=float,
+        default=0.0,
+        metavar="RATE",
+        help="instead: the realtime mind in the secure profile, without and with a peer holding "
+        "perception's certificate putting RATE messages a second on perception's step key",
+    )
     bench.add_argument("--flood-ticks", type=int, default=10000, help="ticks of each --flood run")
     bench.add_argument("--hog", action="store_true", help="with --reliability: again beside a CPU-bound process")
     bench.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
-    bench.add_argument("--no-native", action="store_true",
-                       help="leave out the Rust sensory memory's runs (Procfile.rust; they need cargo)")
+    bench.add_argument(
+        "--no-native",
+        action="store_true",
+        help="leave out the Rust sensory memory's runs (Procfile.rust; they need cargo)",
+    )
     bench.set_defaults(func=_bench)
     return p
 

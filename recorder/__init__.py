@@ -1,23 +1,4 @@
-"""The recorder: the mind's traffic into MCAP, and the tools to read it back.
+"""The recorder: the process that writes the mind's traffic into MCAP (`recorder.main`), and its writer.
 
-`recorder.main` is the process (it needs Zenoh); everything here works on files alone.
+Reading recordings back (summaries, exports, replay, rendering) is `lida.recordings`' job.
 """
-
-from .export import recover, to_csv, to_json_mcap
-from .inspect import format_summary, summary
-from .reader import Recorded, TruncatedRecording, metadata, read, schemas
-from .writer import RecordingWriter
-
-__all__ = [
-    "Recorded",
-    "RecordingWriter",
-    "TruncatedRecording",
-    "format_summary",
-    "metadata",
-    "read",
-    "recover",
-    "schemas",
-    "summary",
-    "to_csv",
-    "to_json_mcap",
-]

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from recorder.reader import in_tick_order
+from lida.recordings.reader import in_tick_order
 
 from . import lift_causes
 from .provenance import SCENARIOS, provenance

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from recorder.reader import in_tick_order
+from lida.recordings.reader import in_tick_order
 
 TOUCHING = 0.1  # N on a fingertip pad: the grip network's `touching` signal
 

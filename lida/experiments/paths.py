@@ -52,7 +52,7 @@ class Truths:
 
 def truths(recording: Path) -> Truths:
     """The trial counter and the robot base's position of every ground-truth frame."""
-    from recorder.reader import in_tick_order
+    from lida.recordings.reader import in_tick_order
 
     out = Truths([], [], [])
     for m in in_tick_order(recording):

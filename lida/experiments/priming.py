@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from recorder.reader import in_tick_order
+from lida.recordings.reader import in_tick_order
 from services.runtime.declarations import overlay, read
 from services.runtime.inprocess import InProcessMind
 from services.runtime.wiring import wiring

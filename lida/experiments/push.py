@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from recorder.reader import in_tick_order
+from lida.recordings.reader import in_tick_order
 
 from .box_moves import Trace, driver_of, moved_by, plot_push, pushes
 from .provenance import SCENARIOS, provenance

@@ -23,7 +23,7 @@ from typing import Any
 
 import tomli_w
 
-from recorder.reader import finished
+from lida.recordings.reader import finished
 from services.runtime.paths import ROOT
 
 from . import progress as progress_module

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lida.render import trial_gif, trial_span
+from lida.recordings.render import trial_gif, trial_span
 
 from .runner import Run
 

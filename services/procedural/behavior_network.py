@@ -99,6 +99,15 @@ class Module:
     strength: float = 1.0  # its instantiation activation in [0, 1]: it enters at pi x strength (ours)
 
 
+@dataclass(frozen=True)
+class _Links:
+    """The modules by each proposition they need (pre), make true (add) or make false (delete)."""
+
+    pre: dict[str, list[Module]]
+    add: dict[str, list[Module]]
+    delete: dict[str, list[Module]]
+
+
 def _index(modules: list[Module], lists: str) -> dict[str, list[Module]]:
     index: dict[str, list[Module]] = {}
     for m in modules:
@@ -124,51 +133,69 @@ class BehaviorNetwork:
 
     def increments(self, modules: list[Module]) -> dict[str, float]:
         """The change of every module's activation over one tick, before clipping and normalisation."""
-        p, s, alpha = self.p, self.state, self.activation
-        by_pre, by_add, by_del = _index(modules, "preconditions"), _index(modules, "adds"), _index(modules, "deletes")
+        index = _Links(_index(modules, "preconditions"), _index(modules, "adds"), _index(modules, "deletes"))
         inc = {m.id: 0.0 for m in modules}
-        # from the state, the goals and the protected goals
+        self._from_outside(inc, index)
+        if self.p.spread == 0.0:
+            return inc
+        for y in modules:  # among modules, in this order: the sums are the same to the last bit
+            if self.activation[y.id] != 0.0:
+                self._spread_from(y, inc, index)
+        return inc
+
+    def _from_outside(self, inc: dict[str, float], index: _Links) -> None:
+        """Activation from the state (phi), the goals (gamma) and the protected goals (delta, taken away)."""
+        p, s = self.p, self.state
         for j in s:
-            for x in by_pre.get(j, ()):
-                inc[x.id] += p.phi / len(by_pre[j]) / len(x.preconditions)
+            for x in index.pre.get(j, ()):
+                inc[x.id] += p.phi / len(index.pre[j]) / len(x.preconditions)
         for j in dict.fromkeys(p.goals):
             if j not in s:
-                for x in by_add.get(j, ()):
-                    inc[x.id] += p.gamma / len(by_add[j]) / len(x.adds)
+                for x in index.add.get(j, ()):
+                    inc[x.id] += p.gamma / len(index.add[j]) / len(x.adds)
         for j in dict.fromkeys(p.protected_goals):
             if j in s:
-                for x in by_del.get(j, ()):
-                    inc[x.id] -= p.delta / len(by_del[j]) / len(x.deletes)
-        if p.spread == 0.0:
-            return inc
-        # among modules
-        forward, inhibit = p.spread * p.phi / p.gamma, p.spread * p.delta / p.gamma
-        for y in modules:
-            a_y = alpha[y.id]
-            if a_y == 0.0:
-                continue
-            if self.executable(y):
-                for j in dict.fromkeys(y.adds):
-                    if j not in s:
-                        for x in by_pre.get(j, ()):
-                            if x is not y:
-                                inc[x.id] += forward * a_y / len(by_pre[j]) / len(x.preconditions)
-            else:
-                for j in dict.fromkeys(y.preconditions):
-                    if j not in s:
-                        for x in by_add.get(j, ()):
-                            if x is not y:
-                                inc[x.id] += p.spread * a_y / len(by_add[j]) / len(x.adds)
+                for x in index.delete.get(j, ()):
+                    inc[x.id] -= p.delta / len(index.delete[j]) / len(x.deletes)
+
+    def _spread_from(self, y: Module, inc: dict[str, float], index: _Links) -> None:
+        """What module `y` spreads: forward to its successors if it is executable, else backward to its
+        predecessors; and, either way, inhibition of its conflictors."""
+        self._spread_along(y, inc, index)
+        self._inhibit_conflictors(y, inc, index)
+
+    def _spread_along(self, y: Module, inc: dict[str, float], index: _Links) -> None:
+        """Forward to the successors of an executable `y`; backward to the predecessors of one that is not."""
+        p, s, a_y = self.p, self.state, self.activation[y.id]
+        if self.executable(y):
+            forward = p.spread * p.phi / p.gamma
+            for j in dict.fromkeys(y.adds):
+                if j not in s:
+                    for x in index.pre.get(j, ()):
+                        if x is not y:
+                            inc[x.id] += forward * a_y / len(index.pre[j]) / len(x.preconditions)
+        else:
             for j in dict.fromkeys(y.preconditions):
-                if j in s:
-                    for x in by_del.get(j, ()):
-                        if x is y:
-                            continue
-                        mutual = any(i in s and i in x.preconditions for i in y.deletes)
-                        if mutual and a_y < alpha[x.id]:
-                            continue
-                        inc[x.id] -= inhibit * a_y / len(by_del[j]) / len(x.deletes)
-        return inc
+                if j not in s:
+                    for x in index.add.get(j, ()):
+                        if x is not y:
+                            inc[x.id] += p.spread * a_y / len(index.add[j]) / len(x.adds)
+
+    def _inhibit_conflictors(self, y: Module, inc: dict[str, float], index: _Links) -> None:
+        """`y` takes activation from the modules that would make its true preconditions false."""
+        p, s, a_y = self.p, self.state, self.activation[y.id]
+        inhibit = p.spread * p.delta / p.gamma
+        for j in dict.fromkeys(y.preconditions):
+            if j in s:
+                for x in index.delete.get(j, ()):
+                    if x is not y and not self._spared(y, x):
+                        inc[x.id] -= inhibit * a_y / len(index.delete[j]) / len(x.deletes)
+
+    def _spared(self, y: Module, x: Module) -> bool:
+        """A conflictor that would undo `y`'s true preconditions as `y` undoes its own, and is more active, is
+        not inhibited by `y` (Maes's rule against mutual inhibition)."""
+        mutual = any(i in self.state and i in x.preconditions for i in y.deletes)
+        return mutual and self.activation[y.id] < self.activation[x.id]
 
     def normalise(self, modules: list[Module]) -> None:
         """Mean activation pi (when any is positive), each at most 1."""

@@ -89,66 +89,76 @@ def _describe(kind: Any) -> str:
     return {int: "an integer", float: "a number", str: "a string", bool: "true or false"}.get(kind, str(kind))
 
 
+def _mismatch(value: Any, kind: Any, where: str, path: Path) -> DeclarationError:
+    return DeclarationError(f"{path}: {where}: expected {_describe(kind)}, got {value!r}")
+
+
 def _convert(value: Any, kind: Any, where: str, path: Path) -> Any:
     """Check one value against a type hint and build it; raise naming `where`."""
-
-    def fail() -> typing.NoReturn:
-        raise DeclarationError(f"{path}: {where}: expected {_describe(kind)}, got {value!r}")
-
     origin = typing.get_origin(kind)
     if kind is Any:
         return value
     if dataclasses.is_dataclass(kind):
         if not isinstance(value, dict):
-            fail()
+            raise _mismatch(value, kind, where, path)
         return build(kind, value, path, where)
     if origin is typing.Literal:
         if not any(type(value) is type(a) and value == a for a in typing.get_args(kind)):
-            fail()
+            raise _mismatch(value, kind, where, path)
         return value
-    if origin is tuple and typing.get_args(kind) and typing.get_args(kind)[-1] is not Ellipsis:
-        args = typing.get_args(kind)
+    if origin in (typing.Union, types.UnionType):
+        return _union(value, kind, where, path)
+    if origin in (list, tuple, dict):
+        return _container(value, kind, origin, where, path)
+    return _scalar(value, kind, where, path)
+
+
+def _union(value: Any, kind: Any, where: str, path: Path) -> Any:
+    """The first option of a union the value fits (None only for an explicit None)."""
+    for option in typing.get_args(kind):
+        if option is type(None) and value is None:
+            return None
+        try:
+            return _convert(value, option, where, path)
+        except DeclarationError:
+            continue
+    raise _mismatch(value, kind, where, path)
+
+
+def _container(value: Any, kind: Any, origin: Any, where: str, path: Path) -> Any:
+    """A TOML array as a list, a tuple of fixed or any length; a TOML table as a dict; item by item."""
+    args = typing.get_args(kind)
+    if origin is tuple and args and args[-1] is not Ellipsis:
         if not isinstance(value, list) or len(value) != len(args):
             raise DeclarationError(f"{path}: {where}: expected an array of {len(args)} items, got {value!r}")
         return tuple(_convert(v, a, f"{where}[{i}]", path) for i, (v, a) in enumerate(zip(value, args, strict=True)))
-    if origin in (typing.Union, types.UnionType):
-        for option in typing.get_args(kind):
-            if option is type(None) and value is None:
-                return None
-            try:
-                return _convert(value, option, where, path)
-            except DeclarationError:
-                continue
-        fail()
-    if origin is list or origin is tuple:
-        if not isinstance(value, list):
-            fail()
-        args = typing.get_args(kind)
-        item = args[0] if args else Any
-        items = [_convert(v, item, f"{where}[{i}]", path) for i, v in enumerate(value)]
-        return items if origin is list else tuple(items)
     if origin is dict:
         if not isinstance(value, dict):
-            fail()
-        _, item = typing.get_args(kind) or (str, Any)
+            raise _mismatch(value, kind, where, path)
+        _, item = args or (str, Any)
         return {k: _convert(v, item, f"{where}.{k}", path) for k, v in value.items()}
-    if kind is bool:
-        if not isinstance(value, bool):
-            fail()
-        return value
-    if kind is int:
-        if not isinstance(value, int) or isinstance(value, bool):
-            fail()
-        return value
-    if kind is float:
-        if not isinstance(value, (int, float)) or isinstance(value, bool):
-            fail()
-        return float(value)
-    if kind is str:
-        if not isinstance(value, str):
-            fail()
-        return value
-    raise TypeError(f"unsupported parameter type {kind!r} at {where}")
+    if not isinstance(value, list):
+        raise _mismatch(value, kind, where, path)
+    item = args[0] if args else Any
+    items = [_convert(v, item, f"{where}[{i}]", path) for i, v in enumerate(value)]
+    return items if origin is list else tuple(items)
+
+
+#: What a TOML value must be to stand for each scalar type (a bool is no number here).
+_SCALARS: dict[type, typing.Callable[[Any], bool]] = {
+    bool: lambda v: isinstance(v, bool),
+    int: lambda v: isinstance(v, int) and not isinstance(v, bool),
+    float: lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
+    str: lambda v: isinstance(v, str),
+}
+
+
+def _scalar(value: Any, kind: Any, where: str, path: Path) -> Any:
+    if kind not in _SCALARS:
+        raise TypeError(f"unsupported parameter type {kind!r} at {where}")
+    if not _SCALARS[kind](value):
+        raise _mismatch(value, kind, where, path)
+    return float(value) if kind is float else value
 
 
 def build(cls: type[T], table: dict[str, Any], path: Path, where: str) -> T:

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 from .envelope import Message
 
-HORIZON = 10_000  # ticks a message may be stamped past the receiver's own time (rule 7)
-SEQ_JUMP = 1_000  # seqs a key may skip at once before the jump must be confirmed (rule 6)
+HORIZON = 10_000  # ticks a message may be stamped past the receiver's own time (rule 6)
+SEQ_JUMP = 1_000  # seqs a key may skip at once before the jump must be confirmed (rule 7)
 
 Verdict = tuple[str, str] | None  # (kind, reason) of an invalid message; None: trust it
 
@@ -103,7 +103,8 @@ class Trust:
         self._jumped: dict[str, int] = {}  # key -> the seq of an unconfirmed jump
 
     def check(self, key: str, message: Message, reference: int | None) -> Verdict:
-        """Why `message` on `key` cannot be trusted, or None; `reference` None skips rule 7 (clocks)."""
+        """Why `message` on `key` cannot be trusted, or None: rule 5 (src), rule 6 (tick; `reference` None
+        skips it: clocks, and a module with no time yet), rule 7 (seq)."""
         owner = self._owners.get(key)
         if owner is not None and message.src != owner:
             return "src", f"src {message.src!r} on a key of {owner}"

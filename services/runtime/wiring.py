@@ -12,6 +12,7 @@ import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from .paths import WIRING
 from .schemas import Registry, registry
@@ -124,43 +125,54 @@ def load(path: Path = WIRING, schemas: Registry | None = None, text: str | None 
     published: dict[str, dict[str, str]] = {}
     clocks = []
     for name, spec in modules_raw.items():
-        spec = _table(spec, path, f"[modules.{name}]")
-        unknown = sorted(set(spec) - MODULE_KEYS)
-        if unknown:
-            expected = ", ".join(sorted(MODULE_KEYS))
-            raise WiringError(f"{path}: modules.{name}.{unknown[0]}: unknown key; expected one of {expected}")
-        if not isinstance(spec.get("clock", False), bool):
-            raise WiringError(f"{path}: modules.{name}.clock: expected true or false, got {spec['clock']!r}")
-        pubs = _table(spec.get("publishes", {}), path, f"modules.{name}.publishes")
-        for channel, schema in pubs.items():
-            if channel in RUNTIME_CHANNELS or channel == "clock":
-                raise WiringError(f"{path}: modules.{name}.publishes.{channel}: {channel!r} is a runtime channel")
-            if not isinstance(schema, str) or schema not in schemas:
-                raise WiringError(
-                    f"{path}: modules.{name}.publishes.{channel}: expected a schema name, "
-                    f"got {schema!r}; known: {', '.join(schemas.names())}"
-                )
-        published[name] = dict(pubs)
-        if spec.get("clock", False):
+        published[name], clock = _module_publishes(path, name, spec, schemas)
+        if clock:
             clocks.append(name)
     if len(clocks) != 1:
         raise WiringError(f"{path}: expected exactly one module with clock = true, got {clocks or 'none'}")
     modules = {}
     for name, spec in modules_raw.items():
-        inputs = []
-        for port, source in _table(spec.get("consumes", {}), path, f"modules.{name}.consumes").items():
-            module, _, channel = str(source).partition("/")
-            if channel not in published.get(module, {}):
-                raise WiringError(
-                    f"{path}: modules.{name}.consumes.{port}: {source!r} is not a published channel "
-                    f"(expected \"module/channel\" of a module's publishes)"
-                )
-            inputs.append(Input(port, module, channel, published[module][channel]))
-        modules[name] = ModuleWiring(name, published[name], tuple(inputs), name in clocks, str(spec.get("core", "")))
+        inputs = tuple(_consumed(path, name, spec, published))
+        modules[name] = ModuleWiring(name, published[name], inputs, name in clocks, str(spec.get("core", "")))
     recorder = _table(raw.get("recorder", {}), path, "[recorder]")
     if recorder:
         raise WiringError(f"{path}: recorder.{sorted(recorder)[0]}: unknown key; [recorder] takes no keys")
     return Wiring(modules, path, recorder="recorder" in raw)
+
+
+def _module_publishes(path: Path, name: str, spec: Any, schemas: Registry) -> tuple[dict[str, str], bool]:
+    """A module's table: its keys checked; what it publishes (channel -> schema) and whether it is the clock."""
+    spec = _table(spec, path, f"[modules.{name}]")
+    unknown = sorted(set(spec) - MODULE_KEYS)
+    if unknown:
+        expected = ", ".join(sorted(MODULE_KEYS))
+        raise WiringError(f"{path}: modules.{name}.{unknown[0]}: unknown key; expected one of {expected}")
+    if not isinstance(spec.get("clock", False), bool):
+        raise WiringError(f"{path}: modules.{name}.clock: expected true or false, got {spec['clock']!r}")
+    pubs = _table(spec.get("publishes", {}), path, f"modules.{name}.publishes")
+    for channel, schema in pubs.items():
+        if channel in RUNTIME_CHANNELS or channel == "clock":
+            raise WiringError(f"{path}: modules.{name}.publishes.{channel}: {channel!r} is a runtime channel")
+        if not isinstance(schema, str) or schema not in schemas:
+            raise WiringError(
+                f"{path}: modules.{name}.publishes.{channel}: expected a schema name, "
+                f"got {schema!r}; known: {', '.join(schemas.names())}"
+            )
+    return dict(pubs), bool(spec.get("clock", False))
+
+
+def _consumed(path: Path, name: str, spec: dict[str, Any], published: dict[str, dict[str, str]]) -> list[Input]:
+    """A module's inputs, each a channel some module publishes."""
+    inputs = []
+    for port, source in _table(spec.get("consumes", {}), path, f"modules.{name}.consumes").items():
+        module, _, channel = str(source).partition("/")
+        if channel not in published.get(module, {}):
+            raise WiringError(
+                f"{path}: modules.{name}.consumes.{port}: {source!r} is not a published channel "
+                f"(expected \"module/channel\" of a module's publishes)"
+            )
+        inputs.append(Input(port, module, channel, published[module][channel]))
+    return inputs
 
 
 @lru_cache(maxsize=8)

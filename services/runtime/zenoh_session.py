@@ -74,15 +74,20 @@ def config(settings: Settings, process: str, names: list[str]) -> zenoh.Config:
     conf = zenoh.Config()
     conf.insert_json5("mode", '"peer"')
     conf.insert_json5("scouting/multicast/enabled", "false")
-    # Zenoh's default holds zenoh.open half a second for scouting (`scouting/delay`), which with
-    # multicast off finds nothing: without it a process started again rejoins in well under a second.
-    # The start-up barrier (alive tokens), not the open, says when the mind is there.
-    conf.insert_json5("scouting/delay", "0")
     listen = [f"tcp/127.0.0.1:{ports[process]}"] if process in ports else []
+    # Zenoh's default holds zenoh.open half a second for scouting (`scouting/delay`), which with
+    # multicast off finds nothing: without it a process started again rejoins in well under a
+    # second, and the start-up barrier (alive tokens) says when the mind is there.
+    conf.insert_json5("scouting/delay", "0")
     connect = [f"tcp/127.0.0.1:{port}" for name, port in ports.items() if name != process]
     conf.insert_json5("listen/endpoints", json.dumps(listen))
     conf.insert_json5("connect/endpoints", json.dumps(connect))
-    conf.insert_json5("connect/retry", '{"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 2}')
+    # An observer outside the mesh (a bench's, a test's) is in no barrier: it tries every 50 ms, so it
+    # is connected to a process within 50 ms of its listening, before that process's barrier passes.
+    retry_max = 500 if listen else 50
+    conf.insert_json5(
+        "connect/retry", f'{{"period_init_ms": 50, "period_max_ms": {retry_max}, "period_increase_factor": 2}}'
+    )
     return conf
 
 

@@ -160,27 +160,29 @@ def resolve(view: dict[str, Any], source: str) -> list[float]:
         return [1.0] if present else []
     nodes: list[Any] = [view]
     for key in source.split("."):
-        reached: list[Any] = []
-        for node in nodes:
-            if isinstance(node, dict):
-                if key == "*":
-                    reached.extend(node.values())
-                elif key.endswith("*"):  # a prefix: ``distance.front_*`` reads the four front sensors
-                    reached.extend(v for k, v in node.items() if str(k).startswith(key[:-1]))
-                elif key in node:
-                    reached.append(node[key])
-            elif isinstance(node, list):
-                if key == "*":
-                    reached.extend(node)
-                elif key.isdigit() and int(key) < len(node):
-                    reached.append(node[int(key)])
-        nodes = reached
+        nodes = [child for node in nodes for child in _children(node, key)]
     values = []
     for node in nodes:
         value = _magnitude(node) if isinstance(node, list) else _number(node)
         if value is not None:
             values.append(value)
     return values
+
+
+def _children(node: Any, key: str) -> list[Any]:
+    """What one step of a source path reaches from `node`: a key, `*` (all), a prefix `front_*`, or a list index."""
+    if isinstance(node, dict):
+        if key == "*":
+            return list(node.values())
+        if key.endswith("*"):  # a prefix: ``distance.front_*`` reads the four front sensors
+            return [v for k, v in node.items() if str(k).startswith(key[:-1])]
+        return [node[key]] if key in node else []
+    if isinstance(node, list):
+        if key == "*":
+            return list(node)
+        if key.isdigit() and int(key) < len(node):
+            return [node[int(key)]]
+    return []
 
 
 def _threshold(view: dict[str, Any], threshold: float | str) -> float | None:

@@ -44,6 +44,7 @@ it gives none; the core never picks a path itself.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -54,9 +55,11 @@ from .estimation import EstimationParams, Estimator, InternalModel, eta, kalman_
 from .kinematics import MOVES, STEP, Arm, Pose, move
 from .learning import Learner, LearningParams
 from .memory import SensoryMotorMemory
+from .network import Network, NetworkError, Vocabulary
+from .network_reader import parse_network
 from .priming import PrimingParams, Tension
 from .specification import SpecificationParams, Specified, UpdateParams, specify, update
-from .subsumption import MotorPlan, Network, NetworkError, StepResult, Vocabulary, parse_network
+from .subsumption import MotorPlan, StepResult
 
 NETWORKS = Path(__file__).resolve().parent / "networks"
 
@@ -157,6 +160,24 @@ class RunningPlan:
             return 1.0
         return max(self.tension.force(tick), self.force) if self.own else self.tension.force(tick)
 
+
+
+@dataclass
+class _Mix:
+    """The motor commands of one step, as the running plans' emissions make them."""
+
+    commands: list[dict[str, Any]] = field(default_factory=list)  # the SMS's own lines' commands, in order
+    taken: dict[str, str] = field(default_factory=dict)  # line -> the module whose command got out on it
+    summed: dict[str, float] = field(default_factory=dict)  # motor of a declared line -> every plan's, added up
+    adding: dict[str, list[str]] = field(default_factory=dict)  # declared line -> the modules added on it
+
+    def add(self, line: str, template: str, module: str, motors: Mapping[str, float], power: float) -> None:
+        """A declared line's command: its motor values, times the plan's power, add to the others'."""
+        adding = self.adding.setdefault(line, [])
+        adding.append(f"{template}.{module}")
+        self.taken[line] = module if len(adding) == 1 else "+".join(adding)
+        for motor, value in motors.items():
+            self.summed[motor] = self.summed.get(motor, 0.0) + value * power
 
 class SmsCore(Core):
     """MPT selection, specification, online control and update."""
@@ -500,46 +521,17 @@ class SmsCore(Core):
         if not self.dorsal:
             return {}
         outputs: Outputs = {}
-        commands: list[dict[str, Any]] = []
-        taken: dict[str, str] = {}  # line -> the module whose command got out on it
-        summed: dict[str, float] = {}  # motor of a declared line -> the commands of every plan on it, added up
-        adding: dict[str, list[str]] = {}  # declared line -> the plans' modules whose commands were added on it
+        mix = _Mix()
         learning: list[dict[str, Any]] = []
         for r in running:
-            arm = "arm" in r.plan.network.lines  # only the arm's moves need the estimated joints
-            if arm and r.estimator is None:
-                self._estimate(r, self._sensed())
-            elif arm and r.last_tick != self.tick:  # no new frame this step: the internal model alone
-                self._estimate(r, None)
-            if arm and r.estimator is None:
+            if not self._prepare(r):
                 continue
-            if r.gripper is None:
-                r.gripper = float(self.dorsal.get("aperture", 0.0))
-            if r.plan.steps > 0:  # the update process acts during execution, after the specification
-                p = self.params
-                updated = update(p.update, p.specification, self.dorsal, self.width_tick, self.tick, r.plan.steps)
-                r.plan.bind({k: v for k, v in updated.items() if k in r.plan.network.values})
             credited = dict(r.plan.pending) if cued else {}  # the choices that got out before this step
             result = r.plan.step(self._inputs())
             r.last = result
             if r.plan.network.learning:
                 learning.append(self._learn(r, credited, cued))
-            for line, emission in result.out.items():
-                if emission is not None and line in r.plan.network.commands:  # a declared line: every plan adds
-                    adding.setdefault(line, []).append(f"{r.template}.{emission.module}")
-                    taken[line] = emission.module if len(adding[line]) == 1 else "+".join(adding[line])
-                    power = r.power(self.tick)
-                    for motor, value in r.plan.network.commands[line][emission.verb].items():
-                        summed[motor] = summed.get(motor, 0.0) + value * power
-                    continue
-                if emission is None or line in taken:
-                    continue
-                taken[line] = emission.module
-                if line == "arm":
-                    commands += self._move(r, emission.verb)
-                elif line == "hand":
-                    r.gripper = self._gripper(emission.verb, emission.args, r.gripper)
-                    commands.append({"motor": "gripper", "value": r.gripper})
+            self._route(r, result, mix)
             r.finished = r.finished or "final" in result.found
             r.loaded = r.plan.memory.get("carried", 0.0) > 0.0
         if any(r.own and r.finished for r in running):  # ch. 7: the behavior's plan arrived: the movement ends
@@ -547,15 +539,52 @@ class SmsCore(Core):
         limit = self.params.priming.movement_limit
         if any(r.own and self.tick - r.started > limit for r in running):  # it never saw its arrival: give it up
             return self._end_movement(running, outputs, "abandoned")
-        commands += [{"motor": motor, "value": float(value)} for motor, value in summed.items()]
+        commands = mix.commands + [{"motor": motor, "value": float(value)} for motor, value in mix.summed.items()]
         commands += self._limit(running)
         if commands:
             plan = ",".join(r.template for r in running)
-            module = taken.get("arm") or next(iter(taken.values()))  # the arm's module, else the hand's
-            outputs["motor"] = [{"commands": commands, "plan": plan, "module": module, "modules": taken}]
+            module = mix.taken.get("arm") or next(iter(mix.taken.values()))  # the arm's module, else the hand's
+            outputs["motor"] = [{"commands": commands, "plan": plan, "module": module, "modules": mix.taken}]
         if learning:
             outputs["learning"] = learning
         return outputs
+
+    def _prepare(self, r: RunningPlan) -> bool:
+        """Bring a running plan up to this step: its estimate, its gripper, the update process's values.
+
+        False if it cannot step yet (an arm plan with no estimate of the joints).
+        """
+        arm = "arm" in r.plan.network.lines  # only the arm's moves need the estimated joints
+        if arm and r.estimator is None:
+            self._estimate(r, self._sensed())
+        elif arm and r.last_tick != self.tick:  # no new frame this step: the internal model alone
+            self._estimate(r, None)
+        if arm and r.estimator is None:
+            return False
+        if r.gripper is None:
+            r.gripper = float(self.dorsal.get("aperture", 0.0))
+        if r.plan.steps > 0:  # the update process acts during execution, after the specification
+            p = self.params
+            updated = update(p.update, p.specification, self.dorsal, self.width_tick, self.tick, r.plan.steps)
+            r.plan.bind({k: v for k, v in updated.items() if k in r.plan.network.values})
+        return True
+
+    def _route(self, r: RunningPlan, result: StepResult, mix: _Mix) -> None:
+        """Send a plan's emissions on: on a declared line every plan's command adds up, weighted by the
+        plan's power (ch. 7); on one of the SMS's own lines the first plan's command wins."""
+        for line, emission in result.out.items():
+            if emission is not None and line in r.plan.network.commands:
+                motors = r.plan.network.commands[line][emission.verb]
+                mix.add(line, r.template, emission.module, motors, r.power(self.tick))
+                continue
+            if emission is None or line in mix.taken:
+                continue
+            mix.taken[line] = emission.module
+            if line == "arm":
+                mix.commands += self._move(r, emission.verb)
+            elif line == "hand":
+                r.gripper = self._gripper(emission.verb, emission.args, r.gripper)
+                mix.commands.append({"motor": "gripper", "value": r.gripper})
 
     def _limit(self, running: list[RunningPlan]) -> list[dict[str, Any]]:
         """The movement's maximal total force, which its own plan sets (ch. 7): none if its template has no limit."""

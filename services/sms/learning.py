@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from .memory import ErrorMemory, SensoryMotorMemory, errors_name
-from .subsumption import Choice, Chooser, LearnSpec, MotorPlan
+from .network import LearnSpec
+from .subsumption import Choice, Chooser, MotorPlan
 
 MODES = ("learned", "random", "handcoded")
 GAMMA = 0.9  # Eq. 20, "set to 0.9"

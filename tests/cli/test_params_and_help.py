@@ -6,7 +6,7 @@ import pytest
 
 from lida.check import check
 from lida.cli import parser
-from lida.params import module_params, render, rows
+from lida.protocol.params import module_params, render, rows
 
 
 @pytest.mark.parametrize("module", sorted(module_params()))

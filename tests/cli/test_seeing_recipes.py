@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from recorder.foxglove import is_runtime
-from recorder.reader import read
+from lida.recordings.foxglove import is_runtime
+from lida.recordings.reader import read
 from tests.e2e.conftest import run_mind
 from tests.support.procs import ROOT
 

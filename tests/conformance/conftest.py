@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from lida.conformance import reference
+from lida.protocol.conformance import reference
 from tests.support.procs import ROOT
 
 LIDA = str(Path(sys.executable).with_name("lida"))

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from recorder.reader import finished, read
-from recorder.replay import replay
+from lida.recordings.reader import finished, read
+from lida.recordings.replay import replay
 from tests.support.procs import ROOT, free_port_base, mind_env, stopped_once_said, unreachable_router
 
 from .conftest import LIDA, conformance

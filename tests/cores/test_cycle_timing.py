@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from recorder.timing import timing_of
+from lida.recordings.timing import timing_of
 from services.runtime.declarations import overlay, read
 from services.runtime.inprocess import InProcessMind
 from services.runtime.paths import SCENARIOS

@@ -30,7 +30,7 @@ SECURE = (
 )
 #: Recipes run by other tests: recipe -> "test file::test function".
 COVERED = {
-    "bin/run": "tests/cli/test_summary.py::test_lida_run_ends_with_the_summary_of_a_grip_that_succeeds",
+    "bin/run": "tests/recordings/test_summary.py::test_lida_run_ends_with_the_summary_of_a_grip_that_succeeds",
     "bin/test": ".ci/run",  # the test command itself: CI runs it
     "LIDA_SCENARIO=stop LIDA_PACING=lockstep LIDA_TICKS=1300 LIDA_RECORDING=recordings/stop.mcap bin/run": STOP,
     ".venv/bin/lida timing recordings/stop.mcap": STOP,
@@ -48,16 +48,16 @@ COVERED = {
         "tests/conformance/test_native.py::"
         "test_built_with_tls_it_conforms_in_the_secure_profile_and_without_tls_it_cannot_join",
     ".venv/bin/lida run --procfile Procfile.rust": "tests/conformance/test_native.py::test_the_mind_grips_with_it",
-    ".venv/bin/lida top": "tests/cli/test_top.py::test_top_once_shows_every_module_alive_and_stepping",
+    ".venv/bin/lida top": "tests/live/test_top.py::test_top_once_shows_every_module_alive_and_stepping",
     ".venv/bin/lida foxglove":
-        "tests/cli/test_foxglove_live.py::test_a_websocket_client_receives_the_scene_and_the_cognitive_channels",
+        "tests/live/test_bridge.py::test_a_websocket_client_receives_the_scene_and_the_cognitive_channels",
     ".venv/bin/lida conformance MODULE -- COMMAND...":
-        "tests/cli/test_conformance_command_line.py::test_the_readme_recipe_gives_the_candidate_its_whole_command",
-    ".venv/bin/python -m lida.router deploy/sim-host.json5 &":
+        "tests/conformance/test_command_line.py::test_the_readme_recipe_gives_the_candidate_its_whole_command",
+    ".venv/bin/python -m lida.deploy.router deploy/sim-host.json5 &":
         TWO_HOSTS,
     "ZENOH_CONFIG=deploy/client.json5 .venv/bin/honcho start sim recorder":
         TWO_HOSTS,
-    ".venv/bin/python -m lida.router deploy/mind-host.json5 &":
+    ".venv/bin/python -m lida.deploy.router deploy/mind-host.json5 &":
         TWO_HOSTS,
     "ZENOH_CONFIG=deploy/client.json5 .venv/bin/honcho start sensory_memory perception workspace global_workspace "
     "procedural sms": TWO_HOSTS,
@@ -67,11 +67,11 @@ COVERED = {
         "tests/e2e/test_secure_mesh.py::test_the_whole_mind_grips_in_lockstep_in_the_secure_profile",
     ".venv/bin/lida certs deploy/secure/certs --address 192.0.2.10":
         SECURE,
-    ".venv/bin/python -m lida.router deploy/secure/router.json5 --mind mind.toml &":
+    ".venv/bin/python -m lida.deploy.router deploy/secure/router.json5 --mind mind.toml &":
         SECURE,
     "ZENOH_CONFIG=deploy/secure/client.json5 .venv/bin/honcho start sim recorder":
         SECURE,
-    ".venv/bin/python -m lida.router deploy/secure/mind-host.json5 --mind mind.toml &":
+    ".venv/bin/python -m lida.deploy.router deploy/secure/mind-host.json5 --mind mind.toml &":
         SECURE,
     "ZENOH_CONFIG=deploy/secure/client.json5 .venv/bin/honcho start sensory_memory perception workspace "
     "global_workspace procedural sms":

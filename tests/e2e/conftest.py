@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from recorder.reader import read
+from lida.recordings.reader import read
 from services.runtime.envelope import Message
 from tests.support.procs import ROOT, free_port_base, mind_env
 

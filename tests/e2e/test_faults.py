@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from recorder.reader import metadata, read
+from lida.recordings.reader import metadata, read
 from tests.support.procs import ROOT, env_of, free_port_base, messages_so_far, mind_env
 
 pytestmark = pytest.mark.e2e

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from lida.flood import LIMIT_HZ, run_once
+from lida.bench.flood import LIMIT_HZ, run_once
 
 pytestmark = pytest.mark.e2e
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from recorder.reader import finished, metadata, read
+from lida.recordings.reader import finished, metadata, read
 from tests.support.procs import ROOT, free_port_base, mind_env
 
 pytestmark = pytest.mark.e2e

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from recorder.reader import Recorded, metadata, read
+from lida.recordings.reader import Recorded, metadata, read
 from services.runtime.wiring import Wiring, wiring
 from tests.support.hostile import HostilePeer, emptied, nan_in
 from tests.support.procs import ROOT, env_of, free_port_base, messages_so_far, mind_env

@@ -6,8 +6,8 @@ from collections import defaultdict
 
 import pytest
 
-from recorder.reader import metadata
-from recorder.replay import replay
+from lida.recordings.reader import metadata
+from lida.recordings.replay import replay
 from services.runtime.schemas import registry
 from services.runtime.wiring import wiring
 from tests.e2e.conftest import E2E_TICKS

@@ -9,8 +9,8 @@ import pytest
 import tomli_w
 
 from lida.experiments.priming import read_run
-from recorder.reader import in_tick_order
-from recorder.replay import replay
+from lida.recordings.reader import in_tick_order
+from lida.recordings.replay import replay
 from tests.e2e.conftest import lida_experiment, run_mind
 
 pytestmark = pytest.mark.e2e

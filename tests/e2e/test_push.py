@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from recorder.reader import in_tick_order
+from lida.recordings.reader import in_tick_order
 from tests.e2e.conftest import lida_experiment, run_mind
 
 pytestmark = pytest.mark.e2e

@@ -40,7 +40,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from recorder.reader import finished, metadata, read
+from lida.recordings.reader import finished, metadata, read
 from services.runtime.envelope import Message, decode, encode
 from services.runtime.step import Expander
 from services.runtime.zenoh_session import free_port_base
@@ -79,8 +79,11 @@ FORGED = {
             "sms",
             10**9,
             FORGED_TICK,
-            {"out": {"motor": {"seq": 10**9, "body": {"commands": [{"motor": "grip", "value": 1e9}],
-                                                      "plan": "forged"}}}},
+            {
+                "out": {
+                    "motor": {"seq": 10**9, "body": {"commands": [{"motor": "grip", "value": 1e9}], "plan": "forged"}}
+                }
+            },
         )
     ),
 }
@@ -111,12 +114,11 @@ def _start(args: list[str], log: Path, **run: str) -> subprocess.Popen:
     )
 
 
-
 def _routing(log: Path, proc: subprocess.Popen, timeout: float = 60.0) -> bool:
-    """Wait for lida.router to say it is routing (False if it stopped or took too long)."""
+    """Wait for lida.deploy.router to say it is routing (False if it stopped or took too long)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
-        if "lida.router: routing with" in log.read_text():
+        if "lida.deploy.router: routing with" in log.read_text():
             return True
         time.sleep(0.1)
     return False
@@ -217,7 +219,10 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     certs, foreign = tmp_path / "certs", tmp_path / "foreign"
     for folder in (certs, foreign):  # foreign: another CA, whose certificates name the same common names
         made = subprocess.run(
-            [LIDA, "certs", str(folder), "--address", "127.0.0.1"], cwd=ROOT, capture_output=True, text=True,
+            [LIDA, "certs", str(folder), "--address", "127.0.0.1"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
             timeout=60,
         )
         assert made.returncode == 0, made.stdout + made.stderr
@@ -251,8 +256,12 @@ def test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_ob
     heard, before, after, tokens, codes = False, {}, {}, [], {}
     try:
         guard = ["--mind", "mind.toml"]  # the access control generated from the mind's graph
-        procs["router-a"] = _start([PYTHON, "-m", "lida.router", str(router_a), *guard], tmp_path / "router-a.log")
-        procs["router-b"] = _start([PYTHON, "-m", "lida.router", str(router_b), *guard], tmp_path / "router-b.log")
+        procs["router-a"] = _start(
+            [PYTHON, "-m", "lida.deploy.router", str(router_a), *guard], tmp_path / "router-a.log"
+        )
+        procs["router-b"] = _start(
+            [PYTHON, "-m", "lida.deploy.router", str(router_b), *guard], tmp_path / "router-b.log"
+        )
         for name in ("router-a", "router-b"):
             assert _routing(tmp_path / f"{name}.log", procs[name]), (tmp_path / f"{name}.log").read_text()
         ca = certs / "ca.pem"
@@ -379,8 +388,13 @@ def test_the_whole_mind_grips_in_lockstep_in_the_secure_profile(procfile, tmp_pa
     if procfile != "Procfile":
         if shutil.which("cargo") is None and not (Path.home() / ".cargo" / "bin" / "cargo").exists():
             pytest.skip("no cargo on this machine: the Rust module cannot be built (https://rustup.rs)")
-        built = subprocess.run(["bin/native", "sensory_memory", "--tls", "--build-only"], cwd=ROOT,
-                               capture_output=True, text=True, timeout=3600)
+        built = subprocess.run(
+            ["bin/native", "sensory_memory", "--tls", "--build-only"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=3600,
+        )
         assert built.returncode == 0, built.stderr[-3000:]
     certs = tmp_path / "certs"
     made = subprocess.run([LIDA, "certs", str(certs)], cwd=ROOT, capture_output=True, text=True, timeout=60)
@@ -391,12 +405,19 @@ def test_the_whole_mind_grips_in_lockstep_in_the_secure_profile(procfile, tmp_pa
     recording = tmp_path / "lockstep.mcap"
     procs: dict[str, subprocess.Popen] = {}
     try:
-        procs["router"] = _start([PYTHON, "-m", "lida.router", str(router), "--mind", "mind.toml"],
-                                 tmp_path / "router.log")
+        procs["router"] = _start(
+            [PYTHON, "-m", "lida.deploy.router", str(router), "--mind", "mind.toml"], tmp_path / "router.log"
+        )
         assert _routing(tmp_path / "router.log", procs["router"]), (tmp_path / "router.log").read_text()
-        procs["mind"] = _start([HONCHO, "start", "-f", procfile], tmp_path / "mind.log", ZENOH_CONFIG=str(client),
-                               LIDA_PACING="lockstep", LIDA_TICKS="3000", LIDA_RECORDING=str(recording),
-                               LIDA_STORE=str(tmp_path / "store"))
+        procs["mind"] = _start(
+            [HONCHO, "start", "-f", procfile],
+            tmp_path / "mind.log",
+            ZENOH_CONFIG=str(client),
+            LIDA_PACING="lockstep",
+            LIDA_TICKS="3000",
+            LIDA_RECORDING=str(recording),
+            LIDA_STORE=str(tmp_path / "store"),
+        )
         rc = procs["mind"].wait(RUN_TIMEOUT_S * 2)
     finally:
         for proc in procs.values():
@@ -407,7 +428,7 @@ def test_the_whole_mind_grips_in_lockstep_in_the_secure_profile(procfile, tmp_pa
     summary = subprocess.run([LIDA, "summary", str(recording)], cwd=ROOT, capture_output=True, text=True).stdout
     assert "object lifted yes" in summary, summary
     if procfile != "Procfile":
-        from recorder.replay import replay  # noqa: PLC0415 - only the Rust variant is replayed
+        from lida.recordings.replay import replay  # noqa: PLC0415 - only the Rust variant is replayed
 
         result = replay(recording, "sensory_memory")
         assert result.ok and result.compared > 0, result.report()

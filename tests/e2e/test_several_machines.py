@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from recorder.reader import finished, read
+from lida.recordings.reader import finished, read
 from tests.e2e.conftest import run_mind
 from tests.support.procs import ROOT, stop_gently
 
@@ -96,9 +96,9 @@ def _env() -> dict[str, str]:
 
 def _start(host: str, args: list[str], log: Path) -> subprocess.Popen:
     out = open(log, "w")  # noqa: SIM115 - closed with the process
-    return subprocess.Popen(["ip", "netns", "exec", host, *args], cwd=ROOT, env=_env(), stdout=out,
-                            stderr=subprocess.STDOUT, text=True)
-
+    return subprocess.Popen(
+        ["ip", "netns", "exec", host, *args], cwd=ROOT, env=_env(), stdout=out, stderr=subprocess.STDOUT, text=True
+    )
 
 
 def run_deployed(hosts: Hosts, folder: Path, pacing: str, ticks: int) -> Path:
@@ -109,12 +109,19 @@ def run_deployed(hosts: Hosts, folder: Path, pacing: str, ticks: int) -> Path:
     assert DEPLOY_ADDRESS in text
     mind_host.write_text(text.replace(DEPLOY_ADDRESS, hosts.address_a))
     recording = folder / "run.mcap"
-    run_env = [f"LIDA_PACING={pacing}", f"LIDA_TICKS={ticks}", f"LIDA_SEED={SEED}",
-               f"LIDA_RECORDING={recording}", f"LIDA_STORE={folder / 'store'}"]
+    run_env = [
+        f"LIDA_PACING={pacing}",
+        f"LIDA_TICKS={ticks}",
+        f"LIDA_SEED={SEED}",
+        f"LIDA_RECORDING={recording}",
+        f"LIDA_STORE={folder / 'store'}",
+    ]
     client = ["env", "ZENOH_CONFIG=deploy/client.json5", *run_env]
     procs = {
-        "router-a": _start(hosts.a, [PYTHON, "-m", "lida.router", "deploy/sim-host.json5"], folder / "router-a.log"),
-        "router-b": _start(hosts.b, [PYTHON, "-m", "lida.router", str(mind_host)], folder / "router-b.log"),
+        "router-a": _start(
+            hosts.a, [PYTHON, "-m", "lida.deploy.router", "deploy/sim-host.json5"], folder / "router-a.log"
+        ),
+        "router-b": _start(hosts.b, [PYTHON, "-m", "lida.deploy.router", str(mind_host)], folder / "router-b.log"),
         "mind": _start(hosts.b, [*client, HONCHO, "start", *COGNITIVE], folder / "mind.log"),
     }
     try:
@@ -154,8 +161,12 @@ def test_the_recipe_on_two_hosts_records_the_one_machine_run_and_grips(tmp_path)
         deployed = run_deployed(hosts, tmp_path / "two-hosts", "lockstep", LOCKSTEP_TICKS)
         realtime = run_deployed(hosts, tmp_path / "realtime", "realtime", REALTIME_TICKS)
 
-    local = run_mind(tmp_path / "one-machine", ticks=LOCKSTEP_TICKS, seed=int(SEED),
-                     LIDA_STORE=str(tmp_path / "one-machine" / "store"))
+    local = run_mind(
+        tmp_path / "one-machine",
+        ticks=LOCKSTEP_TICKS,
+        seed=int(SEED),
+        LIDA_STORE=str(tmp_path / "one-machine" / "store"),
+    )
     assert local.returncode == 0, local.output[-3000:]
     assert finished(local.recording)
     two, one = channels(deployed), channels(local.recording)
@@ -167,5 +178,7 @@ def test_the_recipe_on_two_hosts_records_the_one_machine_run_and_grips(tmp_path)
 
     lifted = [tick for tick, _, body in channels(realtime).get("lida/a1/sim/truth", []) if body["object_lifted"]]
     assert lifted, "the realtime run over two hosts never lifted the object"
-    print(f"two hosts: {sum(map(len, two.values()))} messages on {len(two)} topics equal the one-machine run's; "
-          f"realtime: lifted from tick {lifted[0]}")
+    print(
+        f"two hosts: {sum(map(len, two.values()))} messages on {len(two)} topics equal the one-machine run's; "
+        f"realtime: lifted from tick {lifted[0]}"
+    )

@@ -89,7 +89,7 @@ def test_modules_waiting_on_a_lockstep_promise_stop_on_a_signal(tmp_path, signum
 def test_the_recorder_signalled_again_while_it_finishes_its_file_still_finishes_it(tmp_path, first, second):
     """The second signal lands while the recorder flushes (its 0.3 s of listening, the summary): it goes on
     finishing, exits 0 and leaves a finished file, well inside honcho's 5 s."""
-    from recorder.reader import finished  # noqa: PLC0415
+    from lida.recordings.reader import finished  # noqa: PLC0415
 
     recording = tmp_path / "run.mcap"
     env = mind_env(free_port_base(9), LIDA_RECORDING=str(recording), LIDA_AGENT="signals", LIDA_LOG_LEVEL="INFO")

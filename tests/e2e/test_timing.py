@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import pytest
 
-from recorder.timing import cycle_timing
+from lida.recordings.timing import cycle_timing
 from tests.e2e.conftest import run_mind
 
 pytestmark = pytest.mark.e2e

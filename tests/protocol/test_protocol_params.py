@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from lida.params import MARKDOWN_BEGIN, MARKDOWN_END, module_params, render_markdown, typed_rows
+from lida.protocol.params import MARKDOWN_BEGIN, MARKDOWN_END, module_params, render_markdown, typed_rows
 from tests.support.procs import ROOT
 
 

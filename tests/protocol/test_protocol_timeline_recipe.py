@@ -37,15 +37,34 @@ def by_key(table: str) -> dict[str, list[str]]:
 
 def test_the_recipe_gives_the_tables_shown(tmp_path: Path):
     recording = tmp_path / "p.mcap"
-    env = mind_env(free_port_base(9), LIDA_PACING="lockstep", LIDA_TICKS="200", LIDA_RECORDING=str(recording),
-                   LIDA_STORE=str(tmp_path / "pstore"))
+    env = mind_env(
+        free_port_base(9),
+        LIDA_PACING="lockstep",
+        LIDA_TICKS="200",
+        LIDA_RECORDING=str(recording),
+        LIDA_STORE=str(tmp_path / "pstore"),
+    )
     honcho = Path(sys.executable).with_name("honcho")
     run = subprocess.run([str(honcho), "start"], env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout[-2000:]
     tables = shown_tables()
     assert len(tables) == 2
     for shown, (first, last) in zip(tables, [("0", "30"), ("190", "300")], strict=True):
-        made = subprocess.run([sys.executable, "-m", "lida.vectors", "--timeline", str(recording), "sensory_memory",
-                               first, last], cwd=ROOT, capture_output=True, text=True, timeout=120)
+        made = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "lida.protocol.vectors",
+                "--timeline",
+                str(recording),
+                "sensory_memory",
+                first,
+                last,
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert made.returncode == 0, made.stderr
         assert by_key(made.stdout) == by_key(shown), f"PROTOCOL.md's table for ticks {first}-{last} is out of date"

@@ -11,7 +11,7 @@ from pathlib import Path
 import jsonschema_rs
 import pytest
 
-from lida import vectors
+from lida.protocol import vectors
 from services.runtime.core import module_seed
 from services.runtime.declarations import read, section
 from services.runtime.envelope import Message, decode

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lida import vectors
+from lida.protocol import vectors
 from recorder.writer import RecordingWriter
 from services.runtime.envelope import Message, encode
 from services.runtime.paths import WIRING

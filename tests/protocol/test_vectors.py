@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from lida import vectors
+from lida.protocol import vectors
 from services.runtime.core import module_seed
 from services.runtime.declarations import build
 from services.runtime.envelope import Message
@@ -64,7 +64,7 @@ def generated() -> dict[str, str]:
 
 
 def test_the_committed_vectors_are_what_the_cores_give_now(generated):
-    assert vectors.check(vectors.DEFAULT_OUT, generated) is None, "regenerate: python -m lida.vectors"
+    assert vectors.check(vectors.DEFAULT_OUT, generated) is None, "regenerate: python -m lida.protocol.vectors"
 
 
 def test_check_names_the_first_difference(tmp_path: Path, generated):

@@ -12,7 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from recorder import TruncatedRecording, metadata, read, recover, summary, to_json_mcap
+from lida.recordings.export import recover, to_json_mcap
+from lida.recordings.inspect import summary
+from lida.recordings.reader import TruncatedRecording, metadata, read
 from services.runtime.paths import ROOT
 
 WRITER = textwrap.dedent(

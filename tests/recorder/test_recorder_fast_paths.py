@@ -129,7 +129,7 @@ def _record(path: Path, items: list[tuple[str, bytes]], chunk_size: int) -> Reco
 
 
 def _items() -> list[tuple[str, bytes]]:
-    from tests.recorder.helpers import payload
+    from tests.support.envelopes import payload
 
     items = []
     for i in range(600):

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from recorder import metadata, read
+from lida.recordings.reader import metadata, read
 from recorder.main import pin_cpus
 from services.runtime import declarations
 from services.runtime.envelope import Message, encode
@@ -23,7 +23,7 @@ from services.runtime.paths import ROOT, WIRING
 from services.runtime.settings import Settings, from_env
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import open_session
-from tests.recorder.helpers import free_port, message
+from tests.support.envelopes import free_port, message
 
 
 def _names() -> list[str]:

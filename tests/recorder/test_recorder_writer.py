@@ -8,9 +8,10 @@ import msgpack
 import pytest
 from mcap.reader import make_reader
 
-from recorder import RecordingWriter, TruncatedRecording, metadata, read, schemas
+from lida.recordings.reader import TruncatedRecording, metadata, read, schemas
+from recorder.writer import RecordingWriter
 from services.runtime.schemas import registry
-from tests.recorder.helpers import message, payload
+from tests.support.envelopes import message, payload
 
 CLOCK = "lida/a1/sim/clock"
 HEALTH = "lida/a1/sim/health"

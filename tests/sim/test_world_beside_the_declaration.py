@@ -6,7 +6,7 @@ import shutil
 
 import pytest
 
-from recorder.reader import read as read_recording
+from lida.recordings.reader import read as read_recording
 from services.runtime.declarations import section
 from sim.core import SimCore, SimParams
 from sim.world import WORLDS_DIR

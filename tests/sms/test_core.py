@@ -10,7 +10,7 @@ import pytest
 
 from services.runtime.declarations import DeclarationError, build
 from services.sms.core import SmsCore, SmsParams
-from services.sms.subsumption import NetworkError
+from services.sms.network import NetworkError
 from sim.core import SimCore, SimParams
 from tests.cores.harness import message
 from tests.sms.loop import GRIP

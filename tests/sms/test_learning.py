@@ -20,7 +20,9 @@ from services.runtime import Message
 from services.sms.core import NETWORKS, VOCABULARY, SmsCore, SmsParams
 from services.sms.learning import Learner, LearningParams, dynamic_beta, q_update
 from services.sms.memory import SensoryMotorMemory, errors_name
-from services.sms.subsumption import Choice, MotorPlan, NetworkError, load_network, parse_network
+from services.sms.network import NetworkError
+from services.sms.network_reader import load_network, parse_network
+from services.sms.subsumption import Choice, MotorPlan
 
 ROOT = Path(__file__).resolve().parents[2]
 PUSH = NETWORKS / "push.toml"

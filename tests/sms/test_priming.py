@@ -11,8 +11,9 @@ import pytest
 
 from services.runtime import Message
 from services.sms.core import VOCABULARY, SmsCore, SmsParams
+from services.sms.network import NetworkError
+from services.sms.network_reader import parse_network
 from services.sms.priming import PrimingParams, Tension, TensionParams
-from services.sms.subsumption import NetworkError, parse_network
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA = jsonschema_rs.validator_for(json.loads((ROOT / "schemas" / "priming.json").read_text()))

@@ -8,7 +8,9 @@ import pytest
 
 from services.runtime.declarations import DeclarationError
 from services.sms.core import NETWORKS, VOCABULARY
-from services.sms.subsumption import MotorPlan, NetworkError, load_network, parse_network
+from services.sms.network import NetworkError
+from services.sms.network_reader import load_network, parse_network
+from services.sms.subsumption import MotorPlan
 
 TOY = {"arm": {"go": 0, "halt": 0, "move": 1}, "hand": {"open": 1, "close": 0}}
 

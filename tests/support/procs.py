@@ -85,7 +85,7 @@ def env_of(pid: int) -> dict[str, str]:
 
 def messages_so_far(recording: Path) -> int:
     """Messages in a recording still being written (its header alone, the schemas, is tens of kB)."""
-    from recorder.reader import read  # noqa: PLC0415 - only the tests that watch a recording need it
+    from lida.recordings.reader import read  # noqa: PLC0415 - only the tests that watch a recording need it
 
     if not recording.exists():
         return 0

@@ -1,4 +1,5 @@
-"""`lida`: the command line of the mind (run, check, inspect, replay, export, bench)."""
+"""`lida`: the command line of the mind; every command is a row of `COMMANDS`, which `--help` and the README's
+list of tools are made from."""
 
 from __future__ import annotations
 
@@ -7,9 +8,11 @@ import importlib
 import os
 import signal
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from services.runtime.paths import ROOT
+from services.runtime.settings import Settings
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -67,9 +70,9 @@ def _run(args: argparse.Namespace) -> int:
     sys.stdout.flush()
     recording = settings.recording_path()
     if recording.is_file():
-        from .recordings.summary import facts, format_summary
+        from .recordings.summary import facts, format_outcome
 
-        print("\n" + format_summary(facts(recording)), flush=True)
+        print("\n" + format_outcome(facts(recording)), flush=True)
     else:
         print(f"lida run: no recording at {recording}", file=sys.stderr)
     return code if code >= 0 else 128 - code
@@ -87,9 +90,9 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _inspect(args: argparse.Namespace) -> int:
-    from lida.recordings.inspect import format_summary, summary
+    from lida.recordings.inspect import format_channels, summary
 
-    print(format_summary(summary(Path(args.file))))
+    print(format_channels(summary(Path(args.file))))
     return 0
 
 
@@ -285,24 +288,102 @@ def _bench(args: argparse.Namespace) -> int:
     return bench(args)
 
 
-# Commands that parse their own arguments: name -> (module with main(argv) -> int, help).
-OWN_PARSERS = {
-    "vectors": ("lida.protocol.vectors", "write or check the shared test vectors (protocol/vectors)"),
-    "summary": (
-        "lida.recordings.summary",
-        "what a run did, from its recording: behaviors, broadcasts, plans, the outcome",
+@dataclass(frozen=True)
+class Command:
+    """One command of `lida`: its one-line help (`lida --help`) and the examples the README's tool list shows."""
+
+    help: str
+    examples: tuple[tuple[str, str], ...]  # (what follows `.venv/bin/lida `, what it does)
+    own_parser: str = ""  # a module whose main(argv) parses the command's own arguments
+
+
+#: Every command, in the order `lida --help` and the README list them (`commands_text`).
+COMMANDS: dict[str, Command] = {
+    "run": Command("start the whole mind with honcho (settings from the environment)", ()),
+    "check": Command(
+        "check schemas, mind.toml, the Procfile and a scenario before launch",
+        (("check", "schemas, mind.toml, Procfile and the declaration fit together"),),
     ),
-    "top": ("lida.live.top", "a live view of a running mind in the terminal (read only)"),
-    "foxglove": ("lida.live.bridge", "stream a running mind to the Foxglove app (WebSocket)"),
-    "render": ("lida.recordings.render", "draw a recorded run, the arm and the object, to an MP4 or a GIF"),
+    "params": Command(
+        "every module's parameters: key, default, meaning",
+        (("params [MODULE]", "every parameter: key, default, meaning"),),
+    ),
+    "timing": Command(
+        "the cognitive cycle's timing for a stimulus, from a recording",
+        (("timing FILE.mcap", "the cognitive cycle's timing for a stimulus"),),
+    ),
+    "inspect": Command(
+        "summarise a recording: channels, counts, gaps, ticks",
+        (("inspect FILE.mcap", "channels, counts, sequence gaps, ticks"),),
+    ),
+    "summary": Command(
+        "what a run did, from its recording: behaviors, broadcasts, plans, the outcome",
+        (("summary FILE.mcap", "what the run did: behaviors, broadcasts, plans, the outcome"),),
+        own_parser="lida.recordings.summary",
+    ),
+    "top": Command(
+        "a live view of a running mind in the terminal (read only)",
+        (("top", "a live view of a running mind (read only)"),),
+        own_parser="lida.live.top",
+    ),
+    "render": Command(
+        "draw a recorded run, the arm and the object, to an MP4 or a GIF",
+        (("render FILE.mcap --out run.mp4", "the arm and the object, drawn frame by frame"),),
+        own_parser="lida.recordings.render",
+    ),
+    "foxglove": Command(
+        "stream a running mind to the Foxglove app (WebSocket)",
+        (("foxglove", "stream a running mind to the Foxglove app (WebSocket)"),),
+        own_parser="lida.live.bridge",
+    ),
+    "replay": Command(
+        "replay modules of a recording and compare their outputs",
+        (("replay FILE.mcap [--module sms]", "rebuild cores from the recording and compare outputs"),),
+    ),
+    "export": Command(
+        "export a recording for the MCAP CLI / Foxglove (JSON) or as CSV",
+        (
+            ("export FILE.mcap --json OUT.mcap --csv FOLDER", "for the MCAP CLI, or CSV"),
+            ("export FILE.mcap --foxglove OUT.mcap", "for Foxglove: 3D scene, plots, every channel"),
+        ),
+    ),
+    "recover": Command(
+        "mend a recording cut short (killed recorder) into a finished file",
+        (("recover CUT.mcap MENDED.mcap", "a killed recorder's file, mended (as `mcap recover` does)"),),
+    ),
+    "experiment": Command("rerun a chapter's experiments on the live mind: figures and tables", ()),
+    "bench": Command(
+        "measure latency, lockstep speed, realtime CPU and lag, realtime reliability",
+        (("bench", "latency, lockstep and in-process speed, realtime CPU and lag"),),
+    ),
+    "vectors": Command(
+        "write or check the shared test vectors (protocol/vectors)", (), own_parser="lida.protocol.vectors"
+    ),
+    "conformance": Command(
+        "check a program that replaces one module against a recording, over real Zenoh (PROTOCOL.md)",
+        (("conformance MODULE -- COMMAND...", "does a program behave as that module? (PROTOCOL.md)"),),
+    ),
+    "certs": Command(
+        "the secure profile's certificates: a CA, the routers', one per process of mind.toml, an observer's", ()
+    ),
 }
+
+
+def commands_text() -> str:
+    """The README's list of tools: every example of every command, from the table."""
+    rows = [(f".venv/bin/lida {usage}", what) for c in COMMANDS.values() for usage, what in c.examples]
+    return "\n".join(f"    {r:<40}  # {what}" for r, what in rows)
 
 
 def parser() -> argparse.ArgumentParser:
     """The argument parser (kept separate so tests can check the help text)."""
     p = argparse.ArgumentParser(prog="lida", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="start the whole mind with honcho (settings from the environment)")
+    subs = {  # in the table's order, which is --help's
+        name: sub.add_parser(name, help=c.help + ("; see --help" if c.own_parser else ""))
+        for name, c in COMMANDS.items()
+    }
+    run = subs["run"]
     run.add_argument("processes", nargs="*", help="only these Procfile processes (default: all)")
     run.add_argument(
         "--procfile",
@@ -310,17 +391,17 @@ def parser() -> argparse.ArgumentParser:
         help="another Procfile: the same processes, some run by other programs (e.g. Procfile.rust)",
     )
     run.set_defaults(func=_run)
-    check = sub.add_parser("check", help="check schemas, mind.toml, the Procfile and a scenario before launch")
-    check.add_argument("--scenario", default=os.environ.get("LIDA_SCENARIO", "grip"))
+    check = subs["check"]
+    check.add_argument("--scenario", default=os.environ.get("LIDA_SCENARIO") or Settings().scenario)
     check.set_defaults(func=_check)
-    inspect = sub.add_parser("inspect", help="summarise a recording: channels, counts, gaps, ticks")
+    inspect = subs["inspect"]
     inspect.add_argument("file")
     inspect.set_defaults(func=_inspect)
-    replay = sub.add_parser("replay", help="replay modules of a recording and compare their outputs")
+    replay = subs["replay"]
     replay.add_argument("file")
     replay.add_argument("--module", action="append", help="module to replay (repeatable; default: every module)")
     replay.set_defaults(func=_replay)
-    experiment = sub.add_parser("experiment", help="rerun a chapter's experiments on the live mind: figures and tables")
+    experiment = subs["experiment"]
     experiment.add_argument(
         "name",
         choices=["grip", "lift", "push", "priming"],
@@ -376,7 +457,7 @@ def parser() -> argparse.ArgumentParser:
         "lockstep condition sets",
     )
     experiment.set_defaults(func=_experiment)
-    params = sub.add_parser("params", help="every module's parameters: key, default, meaning")
+    params = subs["params"]
     params.add_argument("module", nargs="?", help="only this module")
     params.add_argument(
         "--markdown",
@@ -389,11 +470,11 @@ def parser() -> argparse.ArgumentParser:
         help="put those tables between FILE's markers (PROTOCOL.md: lida params --write PROTOCOL.md)",
     )
     params.set_defaults(func=_params)
-    timing = sub.add_parser("timing", help="the cognitive cycle's timing for a stimulus, from a recording")
+    timing = subs["timing"]
     timing.add_argument("file")
     timing.add_argument("--stimulus", default="stop", help="the stimulus (and PAM node) to follow (default stop)")
     timing.set_defaults(func=_timing)
-    export = sub.add_parser("export", help="export a recording for the MCAP CLI / Foxglove (JSON) or as CSV")
+    export = subs["export"]
     export.add_argument("file")
     export.add_argument("--json", metavar="OUT.mcap")
     export.add_argument("--csv", metavar="FOLDER")
@@ -402,17 +483,16 @@ def parser() -> argparse.ArgumentParser:
         "--all", action="store_true", help="with --foxglove: the modules' manifest, watermark and health channels too"
     )
     export.set_defaults(func=_export)
-    mend = sub.add_parser("recover", help="mend a recording cut short (killed recorder) into a finished file")
+    mend = subs["recover"]
     mend.add_argument("file")
     mend.add_argument("out")
     mend.set_defaults(func=_recover)
-    certs = sub.add_parser(
-        "certs",
-        help="the secure profile's certificates: a CA, the routers', one per process of mind.toml, an observer's",
-        description="Write into DIR a CA (kept if DIR has one), the routers' certificate (CN lida-router), one "
+    certs = subs["certs"]
+    certs.description = (
+        "Write into DIR a CA (kept if DIR has one), the routers' certificate (CN lida-router), one "
         "certificate per process of mind.toml (CN = the process's name) and an observer's (CN lida-observer), "
         "and the routers' access control generated from mind.toml (access_control.json5; python -m lida.deploy.router "
-        "CONFIG --mind mind.toml generates the same at start). Keys are written mode 0600.",
+        "CONFIG --mind mind.toml generates the same at start). Keys are written mode 0600."
     )
     certs.add_argument("dir", metavar="DIR", help="where to write them (deploy/secure/certs is what the profile names)")
     certs.add_argument(
@@ -425,12 +505,11 @@ def parser() -> argparse.ArgumentParser:
     certs.add_argument("--mind", metavar="FILE", help="the mind's graph (default: mind.toml of this checkout)")
     certs.add_argument("--days", type=_positive, default=825, help="how long the certificates last (default 825)")
     certs.set_defaults(func=_certs)
-    conformance = sub.add_parser(
-        "conformance",
-        help="check a program that replaces one module against a recording, over real Zenoh (PROTOCOL.md)",
-        description="Start COMMAND as MODULE, stand in for the rest of the mind, play its recorded inputs in "
+    conformance = subs["conformance"]
+    conformance.description = (
+        "Start COMMAND as MODULE, stand in for the rest of the mind, play its recorded inputs in "
         "lockstep and realtime, and check its outputs, watermarks, manifests, seqs, health, liveliness and "
-        "survival of bad input. Example: lida conformance sensory_memory -- bin/native sensory_memory",
+        "survival of bad input. Example: lida conformance sensory_memory -- bin/native sensory_memory"
     )
     conformance.add_argument("module", help="the module it replaces (a name in mind.toml)")
     conformance.add_argument(
@@ -454,9 +533,7 @@ def parser() -> argparse.ArgumentParser:
         "access control): certificates from DIR, made there by lida certs if it has none",
     )
     conformance.set_defaults(func=_conformance)
-    for name, (_, text) in OWN_PARSERS.items():
-        sub.add_parser(name, help=text + "; see --help")
-    bench = sub.add_parser("bench", help="measure latency, lockstep speed, realtime CPU and lag, realtime reliability")
+    bench = subs["bench"]
     bench.add_argument("--ticks", type=int, default=5000, help="lockstep ticks of the grip scenario (default 5000)")
     bench.add_argument("--messages", type=int, default=2000, help="messages for the latency test (default 2000)")
     bench.add_argument("--realtime-s", type=float, default=10.0, help="simulated seconds of each realtime run")
@@ -512,8 +589,9 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `lida` console script."""
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] and argv[0] in OWN_PARSERS:  # their own options, which argparse would take for lida's
-        module = importlib.import_module(OWN_PARSERS[argv[0]][0])
+    own = COMMANDS[argv[0]].own_parser if argv[:1] and argv[0] in COMMANDS else ""
+    if own:  # their own options, which argparse would take for lida's
+        module = importlib.import_module(own)
         return module.main(argv[1:])
     candidate: list[str] | None = None
     if argv[:1] == ["conformance"] and "--" in argv:  # the candidate's command is its own: argparse never sees it

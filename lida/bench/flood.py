@@ -29,8 +29,10 @@ from typing import Any
 import zenoh
 
 from lida.deploy.certs import make, profile, tls_client
+from lida.launch import mind_env
 from lida.recordings.reader import read
 from services.runtime.paths import ROOT
+from services.runtime.settings import Settings
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import free_port_base
 
@@ -96,16 +98,9 @@ def run_once(label: str, rate: float, ticks: int, limit: bool) -> FloodRun:
     router = profile("router.json5", folder, certs, port, _downsampling("lida/*/*/step") if limit else "")
     client = profile("client.json5", folder, certs, port)
     recording = folder / "run.mcap"
-    env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_") and k != "ZENOH_CONFIG"}
-    env.update(
-        LIDA_AGENT=AGENT,
-        LIDA_PACING="realtime",
-        LIDA_TICKS=str(ticks),
-        LIDA_RECORDING=str(recording),
-        LIDA_STORE=str(folder / "store"),
-        LIDA_LOG_LEVEL="WARNING",
-        PYTHONPATH=str(ROOT),
-    )
+    settings = Settings(agent=AGENT, pacing="realtime", ticks=ticks, recording=str(recording),
+                        store=str(folder / "store"), log_level="WARNING")
+    env = mind_env(settings)
     result = FloodRun(label, rate, folder=str(folder))
     logs = {name: open(folder / f"{name}.log", "wb") for name in ("router", "mind")}  # noqa: SIM115
     procs = {

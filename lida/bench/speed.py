@@ -28,12 +28,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lida.launch import mind_env
 from services.runtime import decode, encode, from_env
 from services.runtime.declarations import read
 from services.runtime.envelope import Message
 from services.runtime.inprocess import InProcessMind
 from services.runtime.paths import ROOT
 from services.runtime.schemas import registry
+from services.runtime.settings import Settings
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import free_port_base, open_session
 
@@ -168,16 +170,13 @@ def run_mind(
     """
     base = free_port_base(len(wiring().processes))
     folder = Path(tempfile.mkdtemp(prefix="lida-bench-"))
-    env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_")}
-    env.update(
-        LIDA_PACING=pacing, LIDA_TICKS=str(ticks), LIDA_ZENOH_PORT=str(base), LIDA_AGENT="bench",
-        LIDA_RATE=str(rate), LIDA_SEED=str(seed), LIDA_RECORDING=str(folder / "bench.mcap"),
-        LIDA_STORE=str(folder / "store"), PYTHONPATH=str(ROOT), LIDA_LOG_LEVEL="WARNING",
-        LIDA_SCENARIO=scenario,
-    )
+    settings = Settings(pacing=pacing, ticks=ticks, zenoh_port=base, agent="bench", rate=rate, seed=seed,
+                        recording=str(folder / "bench.mcap"), store=str(folder / "store"), log_level="WARNING",
+                        scenario=scenario)
+    env = mind_env(settings)
     run = MindRun(pacing, ticks, rate, seed, folder=str(folder), procfile=procfile, scenario=scenario)
     frames: list[tuple[float, int]] = []  # (arrival, tick) of each step message of the sim's that carries data
-    session = open_session(from_env(env), "bench", wiring().processes)
+    session = open_session(settings, "bench", wiring().processes)
 
     def on_frame(sample) -> None:  # noqa: ANN001 - zenoh.Sample
         message = decode(sample.payload.to_bytes())
@@ -303,8 +302,7 @@ def receivers_by_key(pacing: str) -> dict[str, int]:
 
 def in_process(ticks: int, scenario: str = "grip") -> dict[str, Any]:
     """The same cores, wired the same way, stepped in one process without Zenoh; each core's cost."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_")}
-    settings = from_env({**env, "LIDA_SCENARIO": scenario})
+    settings = Settings(scenario=scenario)
     mind = InProcessMind.build(wiring(), read(settings.scenario_file()), seed=0)
     spent: Counter[str] = Counter()
     steps: Counter[str] = Counter()

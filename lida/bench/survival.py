@@ -10,18 +10,18 @@ sorts each recording: finished (its summary written), recovered (cut short, mend
 
 from __future__ import annotations
 
-import os
 import subprocess
-import sys
 import tempfile
 from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from lida.launch import LIDA, mind_env
 from lida.recordings.export import recover
 from lida.recordings.reader import finished, metadata, read
 from services.runtime.paths import ROOT
+from services.runtime.settings import Settings
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import free_port_base
 
@@ -45,13 +45,10 @@ def run_once(pacing: str, seed: int, ticks: int) -> Survival:
     """One `lida run` of the grip; its recording sorted."""
     folder = Path(tempfile.mkdtemp(prefix="lida-survival-"))
     path = folder / "run.mcap"
-    env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_")}
-    env.update(LIDA_PACING=pacing, LIDA_TICKS=str(ticks), LIDA_SEED=str(seed), LIDA_RECORDING=str(path),
-               LIDA_STORE=str(folder / "store"), LIDA_AGENT=AGENT, LIDA_LOG_LEVEL="WARNING",
-               LIDA_ZENOH_PORT=str(free_port_base(len(wiring().processes))), PYTHONPATH=str(ROOT))
-    lida = Path(sys.executable).with_name("lida")
+    settings = Settings(pacing=pacing, ticks=ticks, seed=seed, recording=str(path), store=str(folder / "store"),
+                        agent=AGENT, log_level="WARNING", zenoh_port=free_port_base(len(wiring().processes)))
     with open(folder / "run.log", "wb") as log:
-        subprocess.run([str(lida), "run"], env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
+        subprocess.run([str(LIDA), "run"], env=mind_env(settings), cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
                        timeout=RUN_TIMEOUT_S, check=False)
     return Survival(pacing, seed, *_sort(path), folder=str(folder))
 

@@ -13,7 +13,6 @@ import os
 import queue
 import signal
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterable
@@ -23,8 +22,10 @@ from typing import Any
 
 import tomli_w
 
+from lida.launch import LIDA, mind_env
 from lida.recordings.reader import finished
 from services.runtime.paths import ROOT
+from services.runtime.settings import Settings
 
 from . import progress as progress_module
 from .progress import Progress
@@ -83,20 +84,21 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
     log = out / "logs" / f"{condition.name}.log"
     for folder in (recording.parent, log.parent):
         folder.mkdir(parents=True, exist_ok=True)
-    env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_")}
-    env.update(
-        LIDA_SCENARIO=str(scenario),
-        LIDA_PACING=condition.pacing,
-        LIDA_RATE=repr(condition.rate),
-        LIDA_TICKS=str(condition.ticks),
-        LIDA_SEED=str(condition.seed),
-        LIDA_RECORDING=str(recording),
-        LIDA_STORE=str(out / "stores" / condition.name),  # conditions never share long-term memory
-        LIDA_ZENOH_PORT=str(port),
-        LIDA_AGENT="experiment",
-        LIDA_LOG_LEVEL="WARNING",
+    settings = Settings(
+        scenario=str(scenario),
+        pacing=condition.pacing,
+        rate=condition.rate,
+        ticks=condition.ticks,
+        seed=condition.seed,
+        recording=str(recording),
+        store=str(out / "stores" / condition.name),  # conditions never share long-term memory
+        zenoh_port=port,
+        agent="experiment",
+        log_level="WARNING",
+        zenoh_config=os.environ.get("ZENOH_CONFIG", ""),  # a user's own Zenoh config still applies
     )
-    lida = Path(sys.executable).with_name("lida")
+    env = mind_env(settings)
+    lida = LIDA
     start = time.monotonic()
     for attempt in range(1, ATTEMPTS + 1):
         with open(log, "ab" if attempt > 1 else "wb") as out_log:

@@ -39,12 +39,13 @@ PROCESS = "foxglove"  # not a process of the mind: it listens on no port of the 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lida foxglove", description=__doc__.split("\n\n")[0])
-    p.add_argument("--agent", default=os.environ.get("LIDA_AGENT") or "a1", help="the mind's agent (LIDA_AGENT)")
+    agent = os.environ.get("LIDA_AGENT") or Settings().agent
+    p.add_argument("--agent", default=agent, help="the mind's agent (LIDA_AGENT)")
     p.add_argument("--host", default="127.0.0.1", help="WebSocket address to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8765, help="WebSocket port (default 8765; 0: any free one)")
     p.add_argument(
         "--scenario",
-        default=os.environ.get("LIDA_SCENARIO") or "grip",
+        default=os.environ.get("LIDA_SCENARIO") or Settings().scenario,
         help="the mind's scenario, for the world the 3D scene draws (LIDA_SCENARIO)",
     )
     p.add_argument("--no-scene", action="store_true", help="no /scene (no MuJoCo world loaded)")

@@ -100,7 +100,7 @@ def _status(s: dict[str, Any]) -> str:
     return "complete" if s["complete"] else "INCOMPLETE (messages lost)"
 
 
-def format_summary(s: dict[str, Any]) -> str:
+def format_channels(s: dict[str, Any]) -> str:
     """A compact text table: one header line, one row per channel, the totals."""
     totals = s["totals"]
     seconds = s["duration_ticks"] / 1000

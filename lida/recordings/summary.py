@@ -1,7 +1,7 @@
 """`lida summary FILE.mcap`: what a run did, in a few lines, from its recording.
 
 `facts(path)` reads the recording once (a file cut short too: its complete chunks) into a
-`Summary` of plain facts; `format_summary` turns them into text whose first line is the outcome:
+`Summary` of plain facts; `format_outcome` turns them into text whose first line is the outcome:
 for the arm's worlds whether the object was lifted (a failed grip says FAILED or NOT LIFTED), for
 the wheeled robot how far it and the boxes went, for the finger how many trials reached the
 target. `lida run` prints the same at its end.
@@ -291,7 +291,7 @@ def _ticks(ticks: list[int]) -> str:
     return ", ".join(shown)
 
 
-def format_summary(s: Summary) -> str:
+def format_outcome(s: Summary) -> str:
     """A handful of lines: the outcome, the run, behaviors, broadcasts, the SMS, the simulator, health."""
     lines = [outcome(s)]
     if s.read_error and not s.messages:
@@ -371,7 +371,7 @@ def main(argv: list[str]) -> int:
         print(f"lida summary: no such file: {args.file}", file=sys.stderr)
         return 2
     s = facts(args.file)
-    print(format_summary(s))
+    print(format_outcome(s))
     if args.json:
         print(json.dumps(s.as_dict(), indent=2, default=str))
     return 1 if s.read_error and not s.messages else 0

@@ -68,10 +68,31 @@ class Settings:
         path = Path(self.store or f"var/{self.agent}")
         return path if path.is_absolute() else ROOT / path
 
+    def to_env(self) -> dict[str, str]:
+        """The environment `from_env` reads back as these settings: how a launcher hands them to every process."""
+        env = {
+            "LIDA_AGENT": self.agent,
+            "LIDA_SCENARIO": self.scenario,
+            "LIDA_PACING": self.pacing,
+            "LIDA_SEED": str(self.seed),
+            "LIDA_TICKS": str(self.ticks),
+            "LIDA_ZENOH_PORT": str(self.zenoh_port),
+            "LIDA_CPUS": ",".join(map(str, self.cpus)),
+            "LIDA_RATE": repr(self.rate),
+            "LIDA_LOG_LEVEL": self.log_level,
+        }
+        optional = {"LIDA_RECORDING": self.recording, "LIDA_STORE": self.store, "LIDA_MIND": self.mind,
+                    "ZENOH_CONFIG": self.zenoh_config}
+        env.update({name: value for name, value in optional.items() if value})
+        return env
+
     def recording_path(self) -> Path:
         """Where the recorder writes; relative paths are taken from the checkout."""
         path = Path(self.recording or f"recordings/{self.scenario}.mcap")
         return path if path.is_absolute() else ROOT / path
+
+
+_DEFAULT = Settings()  # every variable's default is its field's
 
 
 def _int(env: Mapping[str, str], name: str, default: int, minimum: int) -> int:
@@ -88,7 +109,7 @@ def _int(env: Mapping[str, str], name: str, default: int, minimum: int) -> int:
 
 
 def _cpus(env: Mapping[str, str]) -> tuple[int, ...]:
-    raw = env.get("LIDA_CPUS", "").strip() or "0,1"
+    raw = env.get("LIDA_CPUS", "").strip() or ",".join(map(str, _DEFAULT.cpus))
     try:
         cpus = tuple(int(part) for part in raw.split(","))
     except ValueError:
@@ -99,7 +120,7 @@ def _cpus(env: Mapping[str, str]) -> tuple[int, ...]:
 
 
 def _port(env: Mapping[str, str]) -> int:
-    port = _int(env, "LIDA_ZENOH_PORT", 7447, 1024)
+    port = _int(env, "LIDA_ZENOH_PORT", _DEFAULT.zenoh_port, 1024)
     if port > 65535 - 64:
         raise SettingsError(f"LIDA_ZENOH_PORT={port}: expected a port from 1024 to {65535 - 64}")
     return port
@@ -108,30 +129,30 @@ def _port(env: Mapping[str, str]) -> int:
 def from_env(env: Mapping[str, str] | None = None) -> Settings:
     """Read and check every LIDA_* variable (and ZENOH_CONFIG)."""
     env = os.environ if env is None else env
-    agent = env.get("LIDA_AGENT", "").strip() or "a1"
+    agent = env.get("LIDA_AGENT", "").strip() or _DEFAULT.agent
     if not re.fullmatch(r"[A-Za-z0-9_-]+", agent):
         raise SettingsError(f"LIDA_AGENT={agent!r}: expected letters, digits, '_' or '-' (one key segment)")
-    scenario = env.get("LIDA_SCENARIO", "").strip() or "grip"
+    scenario = env.get("LIDA_SCENARIO", "").strip() or _DEFAULT.scenario
     if scenario.endswith(".toml"):
         if not Path(scenario).is_file():
             raise SettingsError(f"LIDA_SCENARIO={scenario!r}: no such declaration file")
     elif not (SCENARIOS / f"{scenario}.toml").is_file():
         known = ", ".join(sorted(p.stem for p in SCENARIOS.glob("*.toml")))
         raise SettingsError(f"LIDA_SCENARIO={scenario!r}: expected one of {known} (files in {SCENARIOS})")
-    pacing = env.get("LIDA_PACING", "").strip() or "realtime"
+    pacing = env.get("LIDA_PACING", "").strip() or _DEFAULT.pacing
     if pacing not in PACINGS:
         raise SettingsError(f"LIDA_PACING={pacing!r}: expected one of {', '.join(PACINGS)}")
     zenoh_config = env.get("ZENOH_CONFIG", "").strip()
     if zenoh_config and not Path(zenoh_config).is_file():
         raise SettingsError(f"ZENOH_CONFIG={zenoh_config!r}: expected the path of a json5 Zenoh config file")
-    raw_rate = env.get("LIDA_RATE", "").strip() or "1.0"
+    raw_rate = env.get("LIDA_RATE", "").strip() or repr(_DEFAULT.rate)
     try:
         rate = float(raw_rate)
     except ValueError:
         rate = -1.0
     if not (rate > 0 and math.isfinite(rate)):
         raise SettingsError(f"LIDA_RATE={raw_rate!r}: expected a number > 0 (simulated seconds per wall second)")
-    level = (env.get("LIDA_LOG_LEVEL", "").strip() or "INFO").upper()
+    level = (env.get("LIDA_LOG_LEVEL", "").strip() or _DEFAULT.log_level).upper()
     if level not in ("DEBUG", "INFO", "WARNING", "ERROR"):
         raise SettingsError(f"LIDA_LOG_LEVEL={level!r}: expected DEBUG, INFO, WARNING or ERROR")
     mind = env.get("LIDA_MIND", "").strip()
@@ -142,8 +163,8 @@ def from_env(env: Mapping[str, str] | None = None) -> Settings:
         agent=agent,
         scenario=scenario,
         pacing=pacing,
-        seed=_int(env, "LIDA_SEED", 0, 0),
-        ticks=_int(env, "LIDA_TICKS", DEFAULT_TICKS, 0),
+        seed=_int(env, "LIDA_SEED", _DEFAULT.seed, 0),
+        ticks=_int(env, "LIDA_TICKS", _DEFAULT.ticks, 0),
         recording=env.get("LIDA_RECORDING", "").strip(),
         store=env.get("LIDA_STORE", "").strip(),
         zenoh_config=zenoh_config,

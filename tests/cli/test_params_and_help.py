@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 
 from lida.check import check
-from lida.cli import parser
+from lida.cli import COMMANDS, commands_text, parser
 from lida.protocol.params import module_params, render, rows
+from services.runtime.paths import ROOT
 
 
 @pytest.mark.parametrize("module", sorted(module_params()))
@@ -26,6 +27,16 @@ def test_every_command_has_help():
     for name, command in sub.choices.items():
         assert command.format_help(), name
     assert {"run", "check", "inspect", "replay", "export", "recover", "timing", "params", "bench"} <= set(sub.choices)
+
+
+def test_help_and_the_readme_list_the_commands_of_one_table():
+    sub = next(a for a in parser()._actions if a.dest == "command")
+    assert list(sub.choices) == list(COMMANDS)  # every command, in the table's order
+    shown = {a.dest: a.help for a in sub._choices_actions}
+    assert all(shown[name].startswith(c.help) for name, c in COMMANDS.items())
+    readme = (ROOT / "README.md").read_text()
+    tools = readme.split("## Tools\n\n", 1)[1].split("\n\n", 1)[0]
+    assert tools == commands_text(), "README's tool list is not the command table's: paste lida.cli.commands_text()"
 
 
 @pytest.mark.parametrize("scenario", ["grip", "stop"])

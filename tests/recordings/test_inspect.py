@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lida.recordings.inspect import format_summary, summary
+from lida.recordings.inspect import format_channels, summary
 from recorder.writer import RecordingWriter
 from services.runtime.schemas import registry
 from tests.support.envelopes import BODIES, message, payload
@@ -45,7 +45,7 @@ def test_summary_counts_channels_ticks_and_gaps(mcap_path: Path) -> None:
     }
     assert (s["first_tick"], s["last_tick"], s["duration_ticks"]) == (100, 1000, 900)
     assert s["metadata"] == ["lida.counts", "lida.gaps", "lida.run"]
-    text = format_summary(s)
+    text = format_channels(s)
     assert CLOCK in text and HEALTH in text and "INCOMPLETE" in text and "undecodable 1" in text
     assert "900 ticks = 0.900 s" in text
     print(text)
@@ -59,7 +59,7 @@ def test_a_publisher_started_again_counts_as_a_restart_not_a_reordering(mcap_pat
     assert s["totals"]["restarts"] == 1
     assert s["totals"]["reordered"] == 1
     assert s["totals"]["gaps"] == 1
-    assert "restarts 1" in format_summary(s)
+    assert "restarts 1" in format_channels(s)
 
 
 def test_forged_next_seqs_then_a_forged_0_are_strays_not_a_restart() -> None:
@@ -88,11 +88,11 @@ def test_a_clean_recording_is_complete(mcap_path: Path) -> None:
             writer.write(CLOCK, payload("clock", seq, seq), seq)
     s = summary(mcap_path)
     assert s["complete"] is True
-    assert "complete" in format_summary(s).splitlines()[0]
+    assert "complete" in format_channels(s).splitlines()[0]
 
 
 def test_an_empty_recording(mcap_path: Path) -> None:
     RecordingWriter(mcap_path, {}).close()
     s = summary(mcap_path)
     assert s["totals"]["messages"] == 0 and s["duration_ticks"] == 0 and s["complete"] is True
-    assert "ticks -..-" in format_summary(s)
+    assert "ticks -..-" in format_channels(s)

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from lida.recordings.reader import metadata, read
-from lida.recordings.summary import Summary, facts, format_summary, main, outcome
+from lida.recordings.summary import Summary, facts, format_outcome, main, outcome
 from services.runtime.paths import SCENARIOS
 from tests.e2e.conftest import MindRun, run_mind
 
@@ -66,7 +66,7 @@ def test_lida_run_ends_with_the_summary_of_a_grip_that_succeeds(grip_run):
     assert grip_run.returncode == 0, grip_run.output[-3000:]
     assert "recorder.1         | INFO recorder: recorded" in grip_run.output  # honcho's output comes first
     lines = _lines(grip_run.output)
-    assert lines == format_summary(facts(grip_run.recording)).splitlines()  # the same as `lida summary`
+    assert lines == format_outcome(facts(grip_run.recording)).splitlines()  # the same as `lida summary`
     want = _recorded(grip_run.recording)
     lifted = [t for t, b in want["truths"] if b["object_lifted"] and b["object_held"]]
     last_tick, last = want["truths"][-1]
@@ -162,7 +162,7 @@ def test_the_first_line_says_the_outcome():
 
 
 def test_the_lines_leave_out_what_the_recording_does_not_have():
-    lines = format_summary(_object(lifted=True, held=True, rise_m=0.05, first_lifted=800)).splitlines()
+    lines = format_outcome(_object(lifted=True, held=True, rise_m=0.05, first_lifted=800)).splitlines()
     assert lines[2] == "behaviors (0): none selected" and lines[3] == "broadcasts (0): none"
     assert lines[4].startswith("SMS: plan 'grip' ticks 342..2992 (266 commands, engarde > home)")
     assert not any("expectation of" in line for line in lines)

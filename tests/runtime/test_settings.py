@@ -147,3 +147,21 @@ def test_settings_error_is_a_value_error():
 def test_zenoh_port_above_65535_is_rejected():
     with pytest.raises(SettingsError, match=r"^LIDA_ZENOH_PORT="):
         from_env({"LIDA_ZENOH_PORT": "99999"})
+
+
+def test_settings_written_back_as_an_environment_read_back_the_same(tmp_path):
+
+    declared = tmp_path / "mine.toml"
+    declared.write_text('extends = "grip"\n')
+    given = Settings(agent="x-1", scenario=str(declared), pacing="lockstep", seed=3, ticks=5,
+                     recording=str(tmp_path / "r.mcap"), store=str(tmp_path / "s"), zenoh_port=9000, cpus=(1,),
+                     rate=2.5, log_level="WARNING")
+    assert from_env(given.to_env()) == given
+    assert from_env(Settings().to_env()) == Settings() == from_env({})
+
+
+def test_a_launcher_hands_a_mind_its_settings_and_none_of_the_callers():
+    from lida.launch import mind_env
+
+    env = mind_env(Settings(agent="b"), {"LIDA_SEED": "7", "ZENOH_CONFIG": "/nowhere.json5", "HOME": "/h"})
+    assert env["LIDA_AGENT"] == "b" and env["LIDA_SEED"] == "0" and "ZENOH_CONFIG" not in env and env["HOME"] == "/h"

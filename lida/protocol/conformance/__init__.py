@@ -10,13 +10,14 @@ contract it checks.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
+from lida.launch import LIDA, mind_env
 from services.runtime.paths import ROOT
+from services.runtime.settings import Settings
 from services.runtime.zenoh_session import free_port_base
 
 from . import checks
@@ -36,12 +37,9 @@ def reference(scenario: str, ticks: int, seed: int, out: Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     print(f"conformance: recording the reference ({scenario}, lockstep, {ticks} ticks) to {path}", file=sys.stderr)
     with tempfile.TemporaryDirectory() as store:
-        env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_") and k != "ZENOH_CONFIG"}
-        env.update(LIDA_SCENARIO=scenario, LIDA_PACING="lockstep", LIDA_TICKS=str(ticks), LIDA_SEED=str(seed),
-                   LIDA_RECORDING=str(path.with_suffix(".part.mcap")), LIDA_STORE=store,
-                   LIDA_ZENOH_PORT=str(free_port_base(16)))
-        lida = Path(sys.executable).with_name("lida")
-        done = subprocess.run([str(lida), "run"], env=env, cwd=ROOT, capture_output=True, text=True)
+        settings = Settings(scenario=scenario, pacing="lockstep", ticks=ticks, seed=seed,
+                            recording=str(path.with_suffix(".part.mcap")), store=store, zenoh_port=free_port_base(16))
+        done = subprocess.run([str(LIDA), "run"], env=mind_env(settings), cwd=ROOT, capture_output=True, text=True)
     if done.returncode != 0:
         raise PlanError(f"the reference run failed (exit {done.returncode}):\n{done.stderr[-2000:]}")
     path.with_suffix(".part.mcap").rename(path)

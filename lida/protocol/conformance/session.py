@@ -20,15 +20,17 @@ from pathlib import Path
 
 import msgpack
 
+from lida.launch import mind_env
 from services.runtime.envelope import Message, encode
 from services.runtime.paths import ROOT
+from services.runtime.settings import Settings
+from services.runtime.shell import CLOCK_EVERY
 
 from .plan import Event, Plan
 from .secure import SecureRouter
 from .wire import Wire
 
 LEAD = 100  # ticks of recorded input released ahead of the candidate's promise
-CLOCK_EVERY = 50
 START_TIMEOUT_S = 60.0
 BARRIER_GRACE_S = 1.5  # after its token, watch this long for a candidate that does not wait (health: 1 s)
 STALL_S = 15.0
@@ -66,20 +68,17 @@ class CandidateFailed(RuntimeError):
 
 
 def _env(plan: Plan, pacing: str, ticks: int, port_base: int, folder: Path) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("LIDA_") and k != "ZENOH_CONFIG"}
-    env.update(
-        LIDA_AGENT=plan.run["agent"],
-        LIDA_SCENARIO=plan.scenario,
-        LIDA_PACING=pacing,
-        LIDA_SEED=plan.run["seed"],
-        LIDA_TICKS=str(ticks),
-        LIDA_ZENOH_PORT=str(port_base),
-        LIDA_STORE=str(folder / "store"),
-        LIDA_RECORDING=str(folder / "unused.mcap"),
-        LIDA_RATE="1.0",
-        PYTHONUNBUFFERED="1",
+    settings = Settings(
+        agent=plan.run["agent"],
+        scenario=plan.scenario,
+        pacing=pacing,
+        seed=int(plan.run["seed"]),
+        ticks=ticks,
+        zenoh_port=port_base,
+        store=str(folder / "store"),
+        recording=str(folder / "unused.mcap"),
     )
-    return env
+    return mind_env(settings, PYTHONUNBUFFERED="1")
 
 
 def invalid_inputs(plan: Plan) -> list[tuple[str, str, bytes]]:

@@ -102,9 +102,14 @@ class EndWatch:
         return now - self.ended_at >= GRACE_S
 
     def declare(self) -> None:
-        """The run is written: the clock module may end it."""
-        self.token = self._session.liveliness().declare_token(f"{self._prefix}/done/{RECORDER}")
+        """The run is written: the clock module may end it.
+
+        The watch on done/* goes first: declared after the token, it would be handed the recorder's own
+        token while it is being undeclared, a callback racing its undeclare (a recorder once hung there,
+        past its stop, and lost the file's end). Every module is done by now: nothing else is coming.
+        """
         self._subscriber.undeclare()
+        self.token = self._session.liveliness().declare_token(f"{self._prefix}/done/{RECORDER}")
 
     def close(self) -> None:
         if self.token is not None:

@@ -25,6 +25,7 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
+from services.runtime.paths import ROOT
 from services.runtime.shell import subscribed_keys
 from services.runtime.wiring import RECORDER, Wiring
 
@@ -183,7 +184,7 @@ def make(folder: Path, mind: Wiring, addresses: list[str], days: int = DAYS) -> 
     return ["ca", "router", *mind.processes, "observer"]
 
 
-SECURE_PROFILE = Path(__file__).resolve().parents[1] / "deploy" / "secure"
+SECURE_PROFILE = ROOT / "deploy" / "secure"
 
 
 def profile(name: str, folder: Path, certs: Path, port: int, extra: str = "") -> Path:

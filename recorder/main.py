@@ -13,13 +13,11 @@ from __future__ import annotations
 import json
 import logging
 import os
-import signal
 import sys
 import threading
 import time
 from collections.abc import Iterable
 from pathlib import Path
-from types import FrameType
 
 import zenoh
 
@@ -27,6 +25,7 @@ from services.runtime import declarations
 from services.runtime.paths import ROOT
 from services.runtime.settings import Settings, SettingsError, from_env
 from services.runtime.step import PROTOCOL
+from services.runtime.stopping import StopFlag
 from services.runtime.wiring import RECORDER, wiring
 from services.runtime.zenoh_session import Interrupted, SessionError, open_session
 
@@ -168,28 +167,12 @@ def run_metadata(settings: Settings) -> dict[str, dict[str, str]]:
     return {"lida.run": run, "lida.files": files}
 
 
-class Stop:
-    """Set by SIGTERM/SIGINT; the handler only flips a flag, the main loop does the work."""
-
-    def __init__(self) -> None:
-        self.event = threading.Event()
-        self.signal = ""
-
-    def __call__(self, signum: int, frame: FrameType | None) -> None:
-        self.signal = self.signal or signal.Signals(signum).name
-        self.event.set()
-
-    def install(self) -> None:
-        signal.signal(signal.SIGTERM, self)
-        signal.signal(signal.SIGINT, self)
-
-
-def record(settings: Settings, stop: Stop) -> RecordingWriter:
+def record(settings: Settings, stop: StopFlag) -> RecordingWriter:
     """Record until stopped; returns the closed writer (for its counts)."""
     path = settings.recording_path()
     path.parent.mkdir(parents=True, exist_ok=True)
     mind = wiring(settings.mind_path())
-    session = open_session(settings, RECORDER, [*mind.names, RECORDER], stop.event.is_set)
+    session = open_session(settings, RECORDER, [*mind.names, RECORDER], lambda: stop.requested)
     token = end = None
     try:
         with RecordingWriter(path, run_metadata(settings)) as writer:
@@ -198,7 +181,7 @@ def record(settings: Settings, stop: Stop) -> RecordingWriter:
             if settings.pacing == "lockstep":
                 end = EndWatch(session, settings.prefix, [m for m in mind.names if m != mind.clock])
             token = session.liveliness().declare_token(f"{settings.prefix}/alive/{RECORDER}")
-            while not stop.event.wait(DRAIN_S):
+            while not stop.wait(DRAIN_S):
                 receiver.drain(writer)
                 writer.flush_if_due()
                 if end is not None and end.due(time.monotonic()):
@@ -238,8 +221,7 @@ def main() -> int:
         return 2
     logging.basicConfig(level=settings.log_level, stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s")
     zenoh.try_init_log_from_env()
-    stop = Stop()
-    stop.install()
+    stop = StopFlag().install()
     pin_cpus(settings.cpus)
     try:
         writer = record(settings, stop)

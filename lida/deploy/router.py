@@ -16,12 +16,12 @@ certificate allowed only its own keys and what it consumes), whatever the file s
 from __future__ import annotations
 
 import json
-import signal
 import sys
-import threading
 from pathlib import Path
 
 import zenoh
+
+from services.runtime.stopping import StopFlag
 
 USAGE = "usage: python -m lida.deploy.router CONFIG.json5 [--mind mind.toml]"
 
@@ -73,13 +73,7 @@ def main(argv: list[str] | None = None) -> int:
             guard(conf, mind_path)
     except ValueError as exc:
         return _fail(str(exc))
-    stop = threading.Event()
-
-    def on_signal(signum: int, _frame: object) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    stop = StopFlag().install()
     zenoh.try_init_log_from_env()
     try:
         session = zenoh.open(conf)

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-import signal
 import sys
 import threading
 from collections.abc import Callable
@@ -30,6 +29,7 @@ from services.runtime.envelope import DecodeError, Message, decode
 from services.runtime.schemas import registry
 from services.runtime.settings import Settings, SettingsError, from_env
 from services.runtime.step import Expander
+from services.runtime.stopping import StopFlag
 from services.runtime.wiring import wiring
 from services.runtime.zenoh_session import open_watcher
 
@@ -153,13 +153,6 @@ class Bridge:
         return self.channels[topic]
 
 
-def _stop_on_signals() -> threading.Event:
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    return stop
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the bridge until Ctrl-C or SIGTERM; 0 on a clean stop, 2 on bad settings."""
     args = parser().parse_args(argv)
@@ -170,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     except (SettingsError, declarations.DeclarationError) as exc:
         log.error("%s", exc)
         return 2
-    stop = _stop_on_signals()
+    stop = StopFlag().install()
     context = foxglove.Context()
     bridge = Bridge(context, pose, args.period, args.all)
     session = open_listening_session(settings)

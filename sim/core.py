@@ -18,23 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from services.runtime.core import Core, ModuleParams
-from sim.experimenter import (
-    STOP,
-    LiftProtocol,
-    LiftTrials,
-    PrimingProtocol,
-    PrimingTrials,
-    PushTrials,
-    Stimulus,
-    TrialProtocol,
-    Trials,
-    stimuli_at,
-)
-from sim.finger_world import FingerWorld
-from sim.kinematics import ik_hand_down
-from sim.push_world import AdvanceSensor, PushWorld, StuckSensor
-from sim.sensors import FINGER_GROUPS, PUSH_GROUPS, SensorPipeline, SensorSuite
-from sim.world import WORLD_VARIANTS, WORLDS_DIR, ArmDrive, ArmGeometry, GripWorld, ObjectOverrides
+from sim.experimenter import LiftTrials, PrimingTrials, PushTrials, Stimulus, Trials, stimuli_at
+from sim.sensors import SensorPipeline, SensorSuite
+from sim.tasks import make_task
+from sim.world import WORLD_VARIANTS, WORLDS_DIR, ArmDrive, ObjectOverrides
 
 # Home pose: fingertips at x = 0.18 m, 0.10 m above the floor, 0.08 m behind
 # the default object (x = 0.26 m), hand pointing straight down.  joint1 and
@@ -161,7 +148,7 @@ class SimParams(ModuleParams):
             raise ValueError(f"world: expected {expected} for robot {self.robot!r}, got {self.world!r}")
         for name, robot in ROBOT_TRIALS:
             if getattr(self, name).enabled and self.robot != robot:
-                raise ValueError(f"{name}.enabled: expected robot \"{robot}\": these trials need its world")
+                raise ValueError(f'{name}.enabled: expected robot "{robot}": these trials need its world')
         if own is None:
             return
         arm_only = {
@@ -193,64 +180,31 @@ class SimCore(Core):
     ``tick + 1`` ms).  Ticks must increase; if some are skipped, the physics
     is advanced through them first with the actuator targets held, so the
     simulated time always equals the tick count whatever the caller's
-    scheduling.
+    scheduling.  What the experimenter does, and what the world is, belong to
+    the declared task (``sim.tasks``): the core only steps and senses.
     """
 
     Params = SimParams
     params: SimParams
 
     def __init__(self, params: SimParams | None = None, seed: int = 0) -> None:
-        """Build the world from ``params`` and reset it to the home pose."""
+        """Build the declared task over its world, in its starting state."""
         params = params if params is not None else SimParams()
         params.check()
         super().__init__(params, seed)
         self.rejected: list[str] = []  # commands the robot has no motor for, dropped (most recent last)
-        self._wheeled = params.robot == "wheeled"
-        self._priming: PrimingProtocol | None = None  # the finger's experimenter (robot "finger" only)
-        if self._wheeled:
-            self._init_wheeled(params)
-            return
-        if params.robot == "finger":
-            self._init_finger(params)
-            return
-        self.world = GripWorld(WORLDS_DIR / params.world, params.objects, params.arm)
-        lift = params.lift
-        self._lift_pose = _lift_pose(self.world.geometry, lift) if lift.enabled else None
-        if lift.enabled and self.world.object_mass() is None:
-            raise ValueError(f"lift.enabled: expected a world with an object to hand over, {params.world} has none")
-        self.world.reset(self._lift_pose or params.home.as_dict())
-        self._pipeline = SensorPipeline(params.sensors, self.rng)
-        self._next_tick = 0
-        self._protocol = TrialProtocol(params.trials)
-        self._lift = LiftProtocol(lift)
-
-    def _init_wheeled(self, params: SimParams) -> None:
-        """Chapter 6's world: the wheeled robot and the boxes at their initial configuration."""
-        self.world = PushWorld(WORLDS_DIR / params.world, params.push.boxes)
-        self._lift_pose = None
-        self._pipeline = SensorPipeline(params.sensors, self.rng, PUSH_GROUPS)
-        self._stuck = StuckSensor()
-        self._advance = AdvanceSensor()
-        self._next_tick = 0
-
-    def _init_finger(self, params: SimParams) -> None:
-        """Chapter 7's world: the finger at rest at the fixation, the experimenter's trials scheduled.
-
-        With side "random" the trials' targets are drawn from the core's rng here, before any noise.
-        """
-        self.world = FingerWorld(WORLDS_DIR / params.world, params.priming.arrival)
-        self._lift_pose = None
-        self._pipeline = SensorPipeline(params.sensors, self.rng, FINGER_GROUPS)
-        self._priming = PrimingProtocol(params.priming, self.rng)
+        self.task = make_task(params, self.rng)
+        self.world = self.task.world
+        self._pipeline = SensorPipeline(params.sensors, self.rng, self.task.groups)
         self._next_tick = 0
 
     @property
     def geometry(self) -> dict[str, Any]:
-        """Arm dimensions read from the model (JSON-like), for the SMS."""
+        """The robot's dimensions read from the model (JSON-like), for the SMS."""
         return self.world.geometry.as_dict()
 
     def step(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, list[dict[str, Any]]]:
-        """Simulate ``tick``: apply its motor commands in order, one physics step.
+        """Simulate ``tick``: the task's part of it, its motor commands in order, one physics step.
 
         Returns ``{"sensors": [body], "truth": [body]}`` on sensing ticks
         (``tick % sensing_period == 0``), else ``{}``.  Readings are taken
@@ -258,31 +212,17 @@ class SimCore(Core):
         """
         if tick < self._next_tick:
             raise ValueError(f"tick {tick} already simulated (next is {self._next_tick})")
-        if self._wheeled:
-            return self._step_wheeled(tick, inputs)
-        if self._priming is not None:
-            return self._step_finger(tick, inputs)
         while self._next_tick < tick:
-            self._begin_tick(self._next_tick)
+            self.task.begin_tick(self._next_tick)
             self._physics_step()
-        self._begin_tick(tick)
-        if tick == self.params.take_away_at:
-            self.world.take_object_away()
+        self.task.begin_tick(tick)
         frame = self._apply_and_step(tick, inputs)
         if frame is None:
             return {}
-        truth = self._truth()
         shown = stimuli_at(self.params.stimuli, tick)
-        if self._lift_pose is not None:
-            self._add_lift(tick, frame, truth, shown)
-        else:
-            truth["trial"] = self._protocol.completed
+        truth = self.task.report(tick, frame, shown)
         if shown:
             frame["stimuli"] = shown
-        if self._protocol.observe_ticks(truth, self.params.sensing_period):
-            jitter = self.params.trials.placement_jitter
-            self.world.replace_object(float(self.rng.uniform(-jitter, jitter)) if jitter else 0.0)
-            self._protocol.next_trial()
         return {"sensors": [frame], "truth": [truth]}
 
     def _apply_and_step(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, Any] | None:
@@ -300,135 +240,10 @@ class SimCore(Core):
             self._pipeline.observe(self.world.sensors())
         return self._pipeline.emit()
 
-    def _step_wheeled(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, list[dict[str, Any]]]:
-        """``step`` for the push world: a trial may start, the commands apply, one physics step.
-
-        The frame holds the distance and bump sensors (noise and delay as declared), the stuck
-        sensor and the advance (exact: the pose against the previous frame's); the truth the robot's
-        pose, the boxes' positions and the trial.
-        """
-        push = self.params.push
-        while self._next_tick < tick:
-            if push.starts_at(self._next_tick):
-                self.world.restart()
-            self._physics_step()
-        if push.starts_at(tick):
-            self.world.restart()
-        frame = self._apply_and_step(tick, inputs)
-        if frame is None:
-            return {}
-        pose = self.world.pose()
-        frame["stuck"] = self._stuck.read(pose)
-        frame["advance"] = self._advance.read(pose)
-        shown = stimuli_at(self.params.stimuli, tick)
-        if shown:
-            frame["stimuli"] = shown
-        truth = self.world.truth()
-        truth["trial"] = push.trial_at(tick)
-        return {"sensors": [frame], "truth": [truth]}
-
-    def _step_finger(self, tick: int, inputs: Mapping[str, Sequence[Any]]) -> dict[str, list[dict[str, Any]]]:
-        """``step`` for the finger world: the experimenter's part of the tick, the commands, one physics step.
-
-        The frame holds the finger and the display (noise and delay as declared) and the places
-        (exact constants); the truth the trial, the finger's state, its distance to the target
-        and the forces.
-        """
-        while self._next_tick < tick:
-            self._begin_finger(self._next_tick)
-            self._physics_step()
-        self._begin_finger(tick)
-        frame = self._apply_and_step(tick, inputs)
-        if frame is None:
-            return {}
-        frame["places"] = self.world.places()
-        shown = stimuli_at(self.params.stimuli, tick)
-        if shown:
-            frame["stimuli"] = shown
-        protocol = self._priming
-        assert protocol is not None
-        truth = protocol.truth(tick)
-        truth.update(self.world.truth())
-        truth["distance"] = self.world.distance(protocol.target) if protocol.target is not None else None
-        return {"sensors": [frame], "truth": [truth]}
-
-    def _begin_finger(self, tick: int) -> None:
-        """The experimenter's part of a tick, before its commands: a trial may start, the screen shows the phase.
-
-        At a trial's start the finger goes back to the fixation at rest, its forces 0; the
-        agent's commands of that tick then apply.
-        """
-        protocol = self._priming
-        assert protocol is not None
-        if protocol.begin(tick):
-            self.world.restart()
-        self.world.show(protocol.shown(tick))
-
-    def _end_on_arrival(self, tick: int) -> None:
-        """After ``tick``'s physics step: a finger within the arrival radius of the target has arrived.
-
-        Checked after every physics step, sensing tick or not. The arrival begins the world's
-        arrival period (line 1611), in which the finger slows to rest on the target; the trial ends
-        when it rests, and the screen then shows only the fixation.
-        """
-        protocol = self._priming
-        if protocol is None or not protocol.awaits_arrival(tick) or protocol.target is None:
-            return
-        if protocol.arrived < 0 and self.world.distance(protocol.target) <= protocol.priming.arrival:
-            protocol.arrive(tick)
-            self.world.arrive_at(protocol.target)
-        if protocol.arrived >= 0 and self.world.arrived():
-            protocol.rest(tick)
-            self.world.show(protocol.shown(tick))
-
-    def _truth(self) -> dict[str, Any]:
-        """The world's ground truth with the exact joint angles and the fingertips' midpoint.
-
-        The midpoint is what the lift's feedback reports, so analyses compare like with like.
-        """
-        truth = self.world.truth()
-        (lx, ly, lz), (rx, ry, rz) = truth["tips"]
-        truth["tips_mid"] = [(lx + rx) / 2.0, (ly + ry) / 2.0, (lz + rz) / 2.0]
-        truth["joints"] = self.world.joint_angles()
-        return truth
-
-    def _begin_tick(self, tick: int) -> None:
-        """The experimenter's part of a tick, before its commands: a lift trial may start.
-
-        At a trial's start the arm goes to the start pose at rest, the object back to its
-        place at rest, with the trial's mass; the agent's commands of that tick then apply.
-        """
-        if self._lift_pose is None or not self._lift.begin(tick):
-            return
-        self.world.set_object_mass(self._lift.mass)
-        self.world.place_arm(self._lift_pose)
-        self.world.replace_object()
-
-    def _add_lift(self, tick: int, frame: dict[str, Any], truth: dict[str, Any], shown: list[str]) -> None:
-        """The lift's stop (into ``shown``), feedback (into ``frame``) and ground truth at ``tick``.
-
-        The feedback is exact, the fingertips' midpoint from the truth: once it has said
-        stop, the experimenter "turns the lights on" and the agent sees where its hand is.
-        """
-        lift = self._lift
-        stop = lift.stop_shown(tick)
-        if stop and STOP not in shown:
-            shown.append(STOP)
-        if lift.feedback_on(tick):
-            x, _, z = truth["tips_mid"]
-            frame["feedback"] = {"hand_x": x, "hand_z": z}
-        truth.update(
-            trial=lift.index,
-            trial_start=lift.start,
-            object_mass=self.world.object_mass(),
-            stop_shown=stop,
-        )
-
     def _physics_step(self) -> None:
-        """One physics step, then the finger's arrival (before any reading), then the delay buffers if they need it."""
+        """One physics step, then the task's watch (before any reading), then the delay buffers if they need it."""
         self.world.step()
-        if self._priming is not None:
-            self._end_on_arrival(self._next_tick)
+        self.task.after_physics(self._next_tick)
         self._next_tick += 1
         if self._pipeline.needs_every_tick:
             self._pipeline.observe(self.world.sensors())
@@ -437,12 +252,3 @@ class SimCore(Core):
         """The next tick after ``tick`` at which ``step`` may return anything."""
         period = self.params.sensing_period
         return (tick // period + 1) * period
-
-
-def _lift_pose(geometry: ArmGeometry, lift: LiftTrials) -> dict[str, float]:
-    """The lift's start pose: hand down, fingertips at ``lift.start``, gripper open to ``lift.aperture``."""
-    try:
-        q = ik_hand_down(geometry, *lift.start)
-    except ValueError as exc:
-        raise ValueError(f"lift.start: expected fingertips the arm can reach, {exc}") from None
-    return {"joint1": q[0], "joint2": q[1], "joint3": q[2], "gripper": lift.aperture}

@@ -8,6 +8,7 @@ does an entry whose recipe the documents no longer show, or whose test is gone.
 
 from __future__ import annotations
 
+import ast
 import re
 import shlex
 import subprocess
@@ -146,6 +147,19 @@ def test_every_recipe_of_the_documents_is_run_by_a_test():
     assert not stale, f"recipes the documents no longer show: {stale}"
     gone = {r: node for r, node in COVERED.items() if not _test_exists(node)}
     assert not gone, f"recipes whose test is gone: {gone}"
+
+
+def test_each_end_to_end_test_says_which_recipes_it_runs():
+    """A newcomer reading tests/e2e learns from each file's docstring which documented recipe it runs (or none)."""
+    wanted: dict[str, list[str]] = {}
+    for recipe, node in COVERED.items():
+        wanted.setdefault(node.partition("::")[0], []).append(recipe)
+    for path in sorted((ROOT / "tests" / "e2e").glob("test_*.py")):
+        doc = " ".join((ast.get_docstring(ast.parse(path.read_text())) or "").split())
+        assert "Recipes run:" in doc, f"{path.name}: its docstring does not say which recipes it runs"
+        named = str(path.relative_to(ROOT))
+        missing = [r for r in wanted.get(named, []) if " ".join(r.split()) not in doc]
+        assert not missing, f"{path.name} runs these recipes but its docstring does not name them: {missing}"
 
 
 def test_the_recipe_reader_finds_commands_and_leaves_output_out():

@@ -1,4 +1,8 @@
-"""Faults of the whole mind: a module that dies stops the set, and the recording is still finished."""
+"""Faults of the whole mind: a module that dies stops the set, and the recording is still finished.
+
+Recipes run: none of the documents': a module is killed under `lida run` (the README's Faults section says
+what then happens).
+"""
 
 from __future__ import annotations
 

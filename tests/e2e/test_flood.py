@@ -4,6 +4,9 @@ What is asserted is what does not depend on the machine's load: the flood reache
 consumer (each message counted invalid, none crashing it), the mind still runs to its end, and
 the router's downsampling cuts what gets through to about its rate. The lag is printed: its
 bound (20 ticks) is a figure of `lida bench --flood 10000`, on a quiet machine, in docs/faults.md.
+
+Recipes run:
+    .venv/bin/lida bench --flood 10000
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""Chapter 4 on the whole mind: a grip that succeeds, awareness of execution, the experiment at a reduced size."""
+"""Chapter 4 on the whole mind: a grip that succeeds, awareness of execution, the experiment at a reduced size.
+
+Recipes run:
+    .venv/bin/lida experiment grip --quick
+"""
 
 from __future__ import annotations
 

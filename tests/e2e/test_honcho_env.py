@@ -2,6 +2,9 @@
 
 There is no .env for honcho to let win: the defaults live in services/runtime/settings.py, and a variable
 set in the environment reaches every process as it is.
+
+Recipes run: none as written: plain `honcho start` and a subset of its processes per "machine", the way the
+several-machines recipes start theirs.
 """
 
 from __future__ import annotations

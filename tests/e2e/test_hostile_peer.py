@@ -8,6 +8,8 @@ go on as if nothing had happened, each module counting exactly the forgeries on 
 consumes as invalid.
 
 Run with -s to see the table of messages sent and counted per module.
+
+Recipes run: none: an attack, not a use.
 """
 
 from __future__ import annotations

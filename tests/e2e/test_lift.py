@@ -1,6 +1,10 @@
 """Chapter 5's lift in the whole mind (real processes over Zenoh, lockstep): the stop travels the
 conscious path in order (lines 1213-1215), the SMS estimates at every step, and the memory of
-errors grows by one error a lift."""
+errors grows by one error a lift.
+
+Recipes run:
+    .venv/bin/lida experiment lift --quick
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""The whole mind as real processes under honcho: the loop, the recording, determinism, replay."""
+"""The whole mind as real processes under honcho: the loop, the recording, determinism, replay.
+
+Recipes run: none as written: `lida run` (what `bin/run` starts after its set-up) with its own ports, ticks
+and recording.
+"""
 
 from __future__ import annotations
 

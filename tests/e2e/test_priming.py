@@ -1,5 +1,9 @@
 """Chapter 7's motor priming in the whole mind (real processes over Zenoh): a consistent and an inconsistent
-trial of the finger-pointing experiment, read from their recordings, and the experiment at a reduced size."""
+trial of the finger-pointing experiment, read from their recordings, and the experiment at a reduced size.
+
+Recipes run:
+    .venv/bin/lida experiment priming --quick
+"""
 
 from __future__ import annotations
 

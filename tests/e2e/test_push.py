@@ -1,6 +1,10 @@
 """Chapter 6's box pushing in the whole mind (real processes over Zenoh, lockstep): the push scheme's
 behavior reaches the SMS, each conscious broadcast cues one update of the learning FSMs' rewards, and the
-robot moves."""
+robot moves.
+
+Recipes run:
+    .venv/bin/lida experiment push --quick
+"""
 
 from __future__ import annotations
 

@@ -5,6 +5,8 @@ the clock's tick, not 0), within about a second, and the SMS's long-term memory 
 Lockstep: the others wait and say for whom, go on when it is back, and stop cleanly when asked.
 The processes are started one by one from the Procfile's lines (honcho would stop the whole set
 when one dies); a Listener stands in for the recorder so every message's arrival time is known.
+
+Recipes run: none: the Procfile's lines started one by one, as an operator would.
 """
 
 from __future__ import annotations

@@ -21,6 +21,15 @@ cognitive modules, every process a client of its own router showing its own cert
 
 A second test runs the whole mind in lockstep on one router of the profile: it grips, and the recording
 is complete.
+
+Recipes run:
+    ZENOH_CONFIG=deploy/secure/client.json5 .venv/bin/honcho start -f Procfile.rust-secure
+    .venv/bin/lida certs deploy/secure/certs --address 192.0.2.10
+    .venv/bin/python -m lida.deploy.router deploy/secure/router.json5 --mind mind.toml &
+    ZENOH_CONFIG=deploy/secure/client.json5 .venv/bin/honcho start sim recorder
+    .venv/bin/python -m lida.deploy.router deploy/secure/mind-host.json5 --mind mind.toml &
+    ZENOH_CONFIG=deploy/secure/client.json5 .venv/bin/honcho start sensory_memory perception workspace \
+        global_workspace procedural sms
 """
 
 from __future__ import annotations

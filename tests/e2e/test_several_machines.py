@@ -4,6 +4,13 @@ Host A (the simulator's) runs its router and `honcho start sim recorder`; host B
 router, connected to A's, and `honcho start` of the six cognitive modules; every process is a client of
 its own host's router (deploy/client.json5). A bounded lockstep run over the two hosts records exactly
 the messages of the same run on one machine, and a realtime run grips.
+
+Recipes run:
+    .venv/bin/python -m lida.deploy.router deploy/sim-host.json5 &
+    ZENOH_CONFIG=deploy/client.json5 .venv/bin/honcho start sim recorder
+    .venv/bin/python -m lida.deploy.router deploy/mind-host.json5 &
+    ZENOH_CONFIG=deploy/client.json5 .venv/bin/honcho start sensory_memory perception workspace \
+        global_workspace procedural sms
 """
 
 from __future__ import annotations

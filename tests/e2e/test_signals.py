@@ -4,6 +4,8 @@ Honcho sends SIGTERM and SIGKILLs 5 s later; a process that ignores the signal w
 (for a router that is down, for the rest of the mind, for a lockstep promise) outlives its
 supervisor as an orphan. Each state is reached for real, and each signal sent in it. The times
 are printed; the bound asserted is honcho's 5 s, since a loaded machine slows an exit.
+
+Recipes run: none: each process started from its Procfile line and signalled.
 """
 
 from __future__ import annotations

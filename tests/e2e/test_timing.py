@@ -9,6 +9,9 @@ weight 0.1 with node decay 0.002, the workspace's integration_rate 0.005, proced
 candidate_threshold 1.0 with threshold_decay 0.0035). With the LIDA Framework's defaults in
 their place the same mechanisms give recognition 2 ms, broadcast 4 ms, behavior 5 ms after the
 onset: a tick per hop (tests/cores/test_cycle_timing.py measures both in the in-process mind).
+
+Recipes run: none as written: `lida run` of the stop scenario in lockstep, 1300 ticks; `lida timing` on its recording is
+the README's stop-timing recipe (tests/docs/test_recipes.py runs that one).
 """
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ from services.runtime.core import module_seed
 from services.runtime.declarations import read, section
 from services.runtime.envelope import Message, decode
 from services.runtime.inprocess import InProcessMind
+from services.runtime.pacing import RealtimeClock
 from services.runtime.paths import SCENARIOS, SCHEMAS
 from services.runtime.schemas import registry
 from services.runtime.settings import from_env
@@ -88,18 +89,19 @@ def test_the_runtime_channels_fit_their_schemas():
     ]
     sent: list[tuple[str, bytes]] = []
     shell = _shell("sensory_memory", sent, LIDA_PACING="lockstep", LIDA_TICKS="30")
-    shell._promise(shell.core.first_tick() - 1)
+    shell.promise(shell.core.first_tick() - 1)
     for frame in frames:
         tick = frame.tick + 1
-        shell._step(tick, {"frame": [frame]})
-        shell._promise(shell.core.next_output_tick(tick) - 1, tick=tick)
-    shell._promise(30, final=True)
-    shell._publish_health()
+        shell.step(tick, {"frame": [frame]})
+        shell.promise(shell.core.next_output_tick(tick) - 1, tick=tick)
+    shell.promise(30, final=True)
+    shell.publish_health()
     clock: list[tuple[str, bytes]] = []
     sim = _shell("sim", clock, LIDA_RATE="2.5")
+    clock_loop = RealtimeClock(sim)
     for tick in range(0, 101):
-        sim._clock_step(tick, {})
-    sim._publish_health()
+        clock_loop.step(tick, {})
+    sim.publish_health()
     schemas, seen = registry(), defaultdict(list)
     expander = Expander("lida/a1")
     for channel, payload in [*sent, *clock]:

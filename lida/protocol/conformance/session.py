@@ -22,9 +22,9 @@ import msgpack
 
 from lida.launch import mind_env
 from services.runtime.envelope import Message, encode
+from services.runtime.pacing import CLOCK_EVERY
 from services.runtime.paths import ROOT
 from services.runtime.settings import Settings
-from services.runtime.shell import CLOCK_EVERY
 
 from .plan import Event, Plan
 from .secure import SecureRouter

@@ -131,7 +131,7 @@ def _rate(text: str) -> float:
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    from .experiments import grip, lift, priming, progress, push, runner
+    from .experiments import cluster, grip, lift, priming, progress, push, runner
 
     progress.QUIET = args.quiet
 
@@ -148,6 +148,11 @@ def _experiment(args: argparse.Namespace) -> int:
         raise SystemExit("lida experiment: --blocks, --repetitions and --unit are the lift experiment's")
     if args.name not in ("lift", "push") and args.jobs != 1:
         raise SystemExit("lida experiment: --jobs is the lift and push experiments'")
+    if args.cluster is not None and args.jobs != 1:
+        raise SystemExit("lida experiment: --jobs sizes the LocalCluster here; --cluster's scheduler has its workers")
+    if args.store is not None and args.cluster is None:
+        raise SystemExit("lida experiment: --store is for --cluster (here the runs go into --out)")
+    cluster.SCHEDULING = cluster.Scheduling(args.cluster, Path(args.store) if args.store else None)
     if args.name != "push" and (args.seeds is not None or args.layout):
         raise SystemExit("lida experiment: --seeds and --layout are the push experiment's")
     given = [
@@ -433,7 +438,20 @@ def parser() -> argparse.ArgumentParser:
         help="push: run this layout of the arena only (repeatable; default all: fig23, dense, central, walls, ahead; "
         "--quick fig23)",
     )
-    experiment.add_argument("--jobs", type=_positive, default=1, help="lift, push: minds run at once (2 suit 2 cores)")
+    experiment.add_argument(
+        "--jobs", type=_positive, default=1, help="lift, push: minds run at once here, as Dask workers (2 suit 2 cores)"
+    )
+    experiment.add_argument(
+        "--cluster",
+        metavar="ADDRESS",
+        help="send the conditions to a running Dask scheduler (tcp://host:8786) instead of a LocalCluster here",
+    )
+    experiment.add_argument(
+        "--store",
+        metavar="PATH",
+        help="with --cluster: a folder the workers and this machine share; the runs stay there (default: the "
+        "workers send their files back into --out)",
+    )
     experiment.add_argument(
         "--unit",
         type=int,

@@ -40,6 +40,7 @@ from services.runtime.declarations import overlay, read
 from services.runtime.inprocess import InProcessMind
 from services.runtime.wiring import wiring
 
+from .cluster import runs_folder
 from .provenance import line as provenance_line
 from .provenance import provenance
 from .runner import Condition, Run, runs_for, write_variant
@@ -794,7 +795,8 @@ def main(
         for k in range(1, RERUNS + 1) if pacing == "realtime" else ():
             again = _past_the_bound(latest, k, seed, size.rate)
             if replot:  # the runs again that were made (a run stopped short may not have made them all)
-                again = [c for c in again if (out / pacing / "recordings" / f"{c.name}.mcap").is_file()]
+                folder = runs_folder(out / pacing) / "recordings"
+                again = [c for c in again if (folder / f"{c.name}.mcap").is_file()]
             if not again:
                 break
             print(f"-- realtime: {sum(c.ticks for c in again) // 1000} s of trials past the lag bound "

@@ -7,10 +7,8 @@ output folder next to its recording and log, so every figure can be traced to it
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import os
-import queue
 import signal
 import subprocess
 import threading
@@ -118,25 +116,24 @@ def run_condition(condition: Condition, out: Path, port: int) -> Run:
 def run_all(
     conditions: Iterable[Condition], out: Path, port: int = 7600, jobs: int = 1, resume: bool = False
 ) -> list[Run]:
-    """Run conditions, `jobs` at a time (each on its own block of ports), printing progress; in order.
+    """Run conditions as tasks on Dask (`lida.experiments.cluster`: a LocalCluster of `jobs` workers here, or
+    the scheduler of ``--cluster``), printing progress; the runs in the conditions' order.
 
     `resume`: a condition whose recording an earlier call finished is not run again (an interrupted
     experiment goes on where it stopped).
     """
+    from .cluster import run_conditions, runs_folder
+
     conditions = list(conditions)
-    done = {c.name: r for c, r in zip(conditions, _finished_runs(conditions, out), strict=True) if r} if resume else {}
+    folder = runs_folder(out)
+    finished_before = _finished_runs(conditions, folder) if resume else [None] * len(conditions)
+    done = {c.name: r for c, r in zip(conditions, finished_before, strict=True) if r}
     if done and not progress_module.QUIET:
-        print(f"{len(done)} of {len(conditions)} conditions already run in {out}: not run again", flush=True)
+        print(f"{len(done)} of {len(conditions)} conditions already run in {folder}: not run again", flush=True)
     todo = [c for c in conditions if c.name not in done]
-    progress = Progress(len(todo))
-    if jobs > 1:
-        ran = {r.condition.name: r for r in _run_parallel(todo, out, port, jobs, progress)}
-        return [done.get(c.name) or ran[c.name] for c in conditions]
-    for condition in todo:
-        progress.starting(condition.name, condition.ticks)
-        run = run_condition(condition, out, port)
-        done[condition.name] = run
-        progress.finished(condition.name, condition.ticks, run.seconds)
+    if todo:
+        ran = {r.condition.name: r for r in run_conditions(todo, out, port, jobs, Progress(len(todo)))}
+        done.update(ran)
     return [done[c.name] for c in conditions]
 
 
@@ -204,34 +201,13 @@ def _finished_runs(conditions: list[Condition], out: Path) -> list[Run | None]:
 PORTS_PER_JOB = 20  # a mind's processes take a few ports from its base (LIDA_ZENOH_PORT)
 
 
-def _run_parallel(conditions: list[Condition], out: Path, port: int, jobs: int, progress: Progress) -> list[Run]:
-    """Several minds at once: lockstep minds wait on each other's messages, so two share two cores well."""
-    free: queue.Queue[int] = queue.Queue()
-    for k in range(jobs):
-        free.put(port + k * PORTS_PER_JOB)
-    lock = threading.Lock()
-
-    def one(condition: Condition) -> Run:
-        base = free.get()
-        with lock:
-            progress.starting(condition.name, condition.ticks)
-        try:
-            run = run_condition(condition, out, base)
-        finally:
-            free.put(base)
-        with lock:
-            progress.finished(condition.name, condition.ticks, run.seconds)
-        return run
-
-    with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
-        return list(pool.map(one, conditions))
-
-
 def recorded(conditions: list[Condition], out: Path) -> list[Run]:
     """The runs of an earlier call, from their recordings (to draw the figures again)."""
+    from .cluster import runs_folder
+
     runs = []
     for condition in conditions:
-        recording = out / "recordings" / f"{condition.name}.mcap"
+        recording = runs_folder(out) / "recordings" / f"{condition.name}.mcap"
         if not recording.is_file():
             raise FileNotFoundError(f"{recording}: no recording of condition {condition.name}; run without --replot")
         runs.append(Run(condition, recording, 0.0, 0))

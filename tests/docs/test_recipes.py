@@ -29,8 +29,12 @@ TWO_HOSTS = "tests/e2e/test_several_machines.py::test_the_recipe_on_two_hosts_re
 SECURE = (
     "tests/e2e/test_secure_mesh.py::test_the_secure_profile_admits_the_mind_refuses_strangers_and_ignores_the_observer"
 )
+CLUSTER = "tests/experiments/test_cluster.py::test_the_recipe_on_a_scheduler_gives_the_local_table_though_a_worker_dies"
 #: Recipes run by other tests: recipe -> "test file::test function".
 COVERED = {
+    ".venv/bin/dask scheduler --port 8786": CLUSTER,
+    ".venv/bin/dask worker tcp://SCHEDULER:8786 --nthreads 1": CLUSTER,
+    ".venv/bin/lida experiment grip --quick --cluster tcp://SCHEDULER:8786": CLUSTER,
     "bin/run": "tests/recordings/test_summary.py::test_lida_run_ends_with_the_summary_of_a_grip_that_succeeds",
     "bin/test": ".ci/run",  # the test command itself: CI runs it
     "LIDA_SCENARIO=stop LIDA_PACING=lockstep LIDA_TICKS=1300 LIDA_RECORDING=recordings/stop.mcap bin/run": STOP,

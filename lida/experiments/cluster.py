@@ -24,6 +24,7 @@ client writes them into ``--out``.
 from __future__ import annotations
 
 import contextlib
+import json
 import shutil
 import socket
 import threading
@@ -65,7 +66,7 @@ class Outcome:
     """What a task returns: the run, where it ran, and its files if the client must write them."""
 
     run: Run
-    host: str
+    worker: str  # the worker's address (tcp://host:port): where the condition ran
     files: Files | None = None
 
 
@@ -121,10 +122,10 @@ def run_task(condition: Condition, out: str, first_port: int, shared: bool) -> O
     relative = run.recording.relative_to(attempt)
     if shared:
         _moved(attempt, dest)
-        return Outcome(Run(condition, dest / relative, run.seconds, run.returncode), socket.gethostname())
+        return Outcome(Run(condition, dest / relative, run.seconds, run.returncode), _worker_address())
     files = Files({str(p.relative_to(attempt)): p.read_bytes() for p in sorted(attempt.rglob("*")) if p.is_file()})
     shutil.rmtree(attempt, ignore_errors=True)
-    return Outcome(Run(condition, dest / relative, run.seconds, run.returncode), socket.gethostname(), files)
+    return Outcome(Run(condition, dest / relative, run.seconds, run.returncode), _worker_address(), files)
 
 
 def _tail(log: Path, lines: int = 8) -> str:
@@ -133,6 +134,12 @@ def _tail(log: Path, lines: int = 8) -> str:
         return "\n".join("    " + line for line in log.read_text(errors="replace").splitlines()[-lines:])
     except OSError:
         return "    (no log)"
+
+
+def _worker_address() -> str:
+    from distributed import get_worker
+
+    return str(get_worker().address)
 
 
 def _worker_scratch() -> str:
@@ -195,6 +202,7 @@ def run_conditions(conditions: list[Condition], out: Path, port: int, workers: i
         }
         ran: dict[str, Run] = {}
         failed: dict[str, str] = {}
+        where: dict[str, str] = {}
         for future in as_completed(futures):
             cond = futures[future]
             if future.status == "error":
@@ -204,7 +212,9 @@ def run_conditions(conditions: list[Condition], out: Path, port: int, workers: i
                 continue
             outcome: Outcome = future.result()
             ran[cond.name] = _received(outcome, out)
+            where[cond.name] = outcome.worker
             progress.finished(cond.name, cond.ticks, outcome.run.seconds)
+    _write_workers(out, where)
     if failed:
         names = ", ".join(sorted(failed))
         reasons = "\n".join(f"  {name}: {reason}" for name, reason in sorted(failed.items()))
@@ -213,6 +223,15 @@ def run_conditions(conditions: list[Condition], out: Path, port: int, workers: i
             f"(the others are in {out}; the same command again runs only these)\n{reasons}"
         )
     return [ran[c.name] for c in conditions]
+
+
+def _write_workers(out: Path, where: dict[str, str]) -> None:
+    """out/workers.json: the worker each condition of this call ran on (earlier calls' entries kept)."""
+    path = out / "workers.json"
+    known = json.loads(path.read_text()) if path.is_file() else {}
+    known.update(where)
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(dict(sorted(known.items())), indent=1) + "\n")
 
 
 def _received(outcome: Outcome, out: Path) -> Run:

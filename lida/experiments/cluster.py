@@ -36,8 +36,9 @@ from pathlib import Path
 from services.runtime.zenoh_session import free_port_base
 
 from . import progress as progress_module
+from . import runner
 from .progress import Progress
-from .runner import PORTS_PER_JOB, Condition, Run, RunFailed, run_condition
+from .runner import PORTS_PER_JOB, Condition, Run, RunFailed
 
 RETRIES = 1  # a condition's mind is run at most twice
 
@@ -97,8 +98,13 @@ def _moved(attempt: Path, dest: Path) -> None:
             target = dest / path.relative_to(attempt)
             target.parent.mkdir(parents=True, exist_ok=True)
             path.replace(target)
+    _removed(attempt)
+
+
+def _removed(attempt: Path) -> None:
+    """An attempt's folder gone, and `attempts/` too once it is empty: nothing of a finished attempt stays."""
     shutil.rmtree(attempt, ignore_errors=True)
-    with contextlib.suppress(OSError):  # the last attempt gone: no empty folder left in --out
+    with contextlib.suppress(OSError):
         attempt.parent.rmdir()
 
 
@@ -111,20 +117,21 @@ def run_task(condition: Condition, out: str, first_port: int, shared: bool) -> O
     scratch = dest if shared else Path(_worker_scratch())
     attempt = scratch / "attempts" / f"{condition.name}-{uuid.uuid4().hex[:8]}"
     try:
-        run = run_condition(condition, attempt, _port_for_task(first_port))
+        run = runner.run_condition(condition, attempt, _port_for_task(first_port))  # looked up now: tests replace it
     except RunFailed as exc:
         log = attempt / "logs" / f"{condition.name}.log"
         tail = _tail(log)
         if shared and log.is_file():  # the log stays where the user looks for it
             (dest / "logs").mkdir(parents=True, exist_ok=True)
             log.replace(dest / "logs" / log.name)
+        _removed(attempt)
         raise RunFailed(f"{exc} (on {socket.gethostname()}); its log ends:\n{tail}") from None
     relative = run.recording.relative_to(attempt)
     if shared:
         _moved(attempt, dest)
         return Outcome(Run(condition, dest / relative, run.seconds, run.returncode), _worker_address())
     files = Files({str(p.relative_to(attempt)): p.read_bytes() for p in sorted(attempt.rglob("*")) if p.is_file()})
-    shutil.rmtree(attempt, ignore_errors=True)
+    _removed(attempt)
     return Outcome(Run(condition, dest / relative, run.seconds, run.returncode), _worker_address(), files)
 
 

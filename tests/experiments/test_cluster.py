@@ -72,6 +72,7 @@ def test_a_condition_that_fails_twice_is_named_and_the_others_are_run(tmp_path, 
     assert "no_such_parameter" in (tmp_path / "logs" / "broken.log").read_text()
     assert finished(tmp_path / "recordings" / "grip0.mcap")
     assert not (tmp_path / "recordings" / "broken.mcap").exists()
+    assert not (tmp_path / "attempts").exists()  # failed attempts leave only their log
     # What finished is kept: run again, only the broken condition is tried (and named again).
     done = (tmp_path / "recordings" / "grip0.mcap").stat().st_mtime_ns
     with pytest.raises(RunFailed, match=r"1 of 1 conditions failed twice: broken"):

@@ -116,8 +116,9 @@ def run_task(condition: Condition, out: str, first_port: int, shared: bool) -> O
     dest = Path(out)
     scratch = dest if shared else Path(_worker_scratch())
     attempt = scratch / "attempts" / f"{condition.name}-{uuid.uuid4().hex[:8]}"
+    port = _port_for_task(first_port)
     try:
-        run = runner.run_condition(condition, attempt, _port_for_task(first_port))  # looked up now: tests replace it
+        run = runner.run_condition(condition, attempt, port)  # looked up now: tests replace it
     except RunFailed as exc:
         log = attempt / "logs" / f"{condition.name}.log"
         tail = _tail(log)
@@ -126,6 +127,9 @@ def run_task(condition: Condition, out: str, first_port: int, shared: bool) -> O
             log.replace(dest / "logs" / log.name)
         _removed(attempt)
         raise RunFailed(f"{exc} (on {socket.gethostname()}); its log ends:\n{tail}") from None
+    finally:
+        with _PORTS_LOCK:  # the mind has ended: its block may serve another task
+            _PORTS_TAKEN.discard(port)
     relative = run.recording.relative_to(attempt)
     if shared:
         _moved(attempt, dest)

@@ -10,9 +10,13 @@ import signal
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from services.runtime.paths import ROOT
 from services.runtime.settings import Settings
+
+if TYPE_CHECKING:  # imported where used: the command line starts fast
+    from .experiments.cluster import Scheduling
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -148,11 +152,7 @@ def _experiment(args: argparse.Namespace) -> int:
         raise SystemExit("lida experiment: --blocks, --repetitions and --unit are the lift experiment's")
     if args.name not in ("lift", "push") and args.jobs != 1:
         raise SystemExit("lida experiment: --jobs is the lift and push experiments'")
-    if args.cluster is not None and args.jobs != 1:
-        raise SystemExit("lida experiment: --jobs sizes the LocalCluster here; --cluster's scheduler has its workers")
-    if args.store is not None and args.cluster is None:
-        raise SystemExit("lida experiment: --store is for --cluster (here the runs go into --out)")
-    cluster.SCHEDULING = cluster.Scheduling(args.cluster, Path(args.store) if args.store else None)
+    cluster.SCHEDULING = _scheduling(args)
     if args.name != "push" and (args.seeds is not None or args.layout):
         raise SystemExit("lida experiment: --seeds and --layout are the push experiment's")
     given = [
@@ -195,6 +195,19 @@ def _experiment(args: argparse.Namespace) -> int:
             out, args.quick, args.seed, args.port, args.replot, args.seeds, args.jobs, args.layout, args.fresh
         )
     return grip.main(out, args.quick, args.seed, args.port, args.replot, args.fresh)
+
+
+def _scheduling(args: argparse.Namespace) -> Scheduling:
+    """Where `lida experiment` runs its conditions (lida.experiments.cluster.Scheduling), its options checked."""
+    from .experiments.cluster import Scheduling
+
+    if args.cluster is not None and args.jobs != 1:
+        raise SystemExit("lida experiment: --jobs sizes the LocalCluster here; --cluster's scheduler has its workers")
+    if args.store is not None and args.cluster is None:
+        raise SystemExit("lida experiment: --store is for --cluster (here the runs go into --out)")
+    if args.resume and args.fresh:
+        raise SystemExit("lida experiment: --resume and --fresh say opposite things; give one")
+    return Scheduling(args.cluster, Path(args.store) if args.store else None)
 
 
 def _params(args: argparse.Namespace) -> int:
@@ -426,6 +439,9 @@ def parser() -> argparse.ArgumentParser:
         action="store_true",
         help="run every condition again (by default a condition already run to its end in --out, declared the same, "
         "is kept: an interrupted experiment resumes)",
+    )
+    experiment.add_argument(
+        "--resume", action="store_true", help="the default, said out loud: skip the conditions already run in --out"
     )
     experiment.add_argument("--blocks", type=_positive, help="lift: Fig. 19's blocks of 60 lifts (default 40, quick 1)")
     experiment.add_argument(

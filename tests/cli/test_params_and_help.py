@@ -42,3 +42,21 @@ def test_help_and_the_readme_list_the_commands_of_one_table():
 @pytest.mark.parametrize("scenario", ["grip", "stop"])
 def test_the_shipped_scenarios_pass_the_pre_launch_check(scenario):
     assert check(scenario) == []
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["--resume", "--fresh"], "--resume and --fresh say opposite things"),
+        (["--store", "/tmp/shared"], "--store is for --cluster"),
+        (["--cluster", "tcp://127.0.0.1:8786", "--jobs", "2"], "--jobs sizes the LocalCluster here"),
+    ],
+)
+def test_the_experiment_s_scheduling_options_that_do_not_fit_together_are_refused(argv, says):
+    from lida.cli import _scheduling
+
+    args = parser().parse_args(["experiment", "push", *argv])
+    with pytest.raises(SystemExit, match=says):
+        _scheduling(args)
+    ok = parser().parse_args(["experiment", "push", "--cluster", "tcp://127.0.0.1:8786", "--store", "/tmp/shared"])
+    assert _scheduling(ok).address == "tcp://127.0.0.1:8786" and str(_scheduling(ok).store) == "/tmp/shared"

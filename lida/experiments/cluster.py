@@ -26,11 +26,10 @@ from __future__ import annotations
 import contextlib
 import json
 import shutil
-import socket
 import threading
 import uuid
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from services.runtime.zenoh_session import free_port_base
@@ -56,19 +55,12 @@ SCHEDULING = Scheduling()
 
 
 @dataclass
-class Files:
-    """A run's files sent back by a worker that does not share the client's folders: name -> bytes."""
-
-    by_name: dict[str, bytes] = field(default_factory=dict)
-
-
-@dataclass
 class Outcome:
     """What a task returns: the run, where it ran, and its files if the client must write them."""
 
     run: Run
     worker: str  # the worker's address (tcp://host:port): where the condition ran
-    files: Files | None = None
+    files: dict[str, bytes] | None = None  # the run's files (path in --out -> bytes) from a worker sharing none
 
 
 _PORTS_LOCK = threading.Lock()
@@ -126,17 +118,18 @@ def run_task(condition: Condition, out: str, first_port: int, shared: bool) -> O
             (dest / "logs").mkdir(parents=True, exist_ok=True)
             log.replace(dest / "logs" / log.name)
         _removed(attempt)
-        raise RunFailed(f"{exc} (on {socket.gethostname()}); its log ends:\n{tail}") from None
+        raise RunFailed(f"{exc} (on {_worker_address()}); its log ends:\n{tail}") from None
     finally:
         with _PORTS_LOCK:  # the mind has ended: its block may serve another task
             _PORTS_TAKEN.discard(port)
-    relative = run.recording.relative_to(attempt)
+    mine = Run(condition, dest / run.recording.relative_to(attempt), run.seconds, run.returncode)
+    files = None
     if shared:
         _moved(attempt, dest)
-        return Outcome(Run(condition, dest / relative, run.seconds, run.returncode), _worker_address())
-    files = Files({str(p.relative_to(attempt)): p.read_bytes() for p in sorted(attempt.rglob("*")) if p.is_file()})
-    _removed(attempt)
-    return Outcome(Run(condition, dest / relative, run.seconds, run.returncode), _worker_address(), files)
+    else:
+        files = {str(p.relative_to(attempt)): p.read_bytes() for p in sorted(attempt.rglob("*")) if p.is_file()}
+        _removed(attempt)
+    return Outcome(mine, _worker_address(), files)
 
 
 def _tail(log: Path, lines: int = 8) -> str:
@@ -248,7 +241,7 @@ def _write_workers(out: Path, where: dict[str, str]) -> None:
 def _received(outcome: Outcome, out: Path) -> Run:
     """A run's files written into `out` if the worker sent them; the run as the client sees it."""
     if outcome.files is not None:
-        for name, data in outcome.files.by_name.items():
+        for name, data in outcome.files.items():
             target = out / name
             target.parent.mkdir(parents=True, exist_ok=True)
             target.write_bytes(data)

@@ -25,15 +25,14 @@ from .boundary import Boundary, Counters
 from .core import Core, Inputs
 from .envelope import Message, encode
 from .lockstep import Lockstep, Port, Promiser
-from .pacing import CLOCK_EVERY, loop_for
+from .pacing import loop_for
 from .schemas import Registry, registry
 from .settings import Settings
 from .step import STEP, Outbox
-from .trust import Clock
 from .wiring import Wiring, wiring
 from .zenoh_session import Interrupted, open_session
 
-__all__ = ["CLOCK_EVERY", "Clock", "Counters", "Shell", "subscribed_keys"]
+__all__ = ["Shell", "subscribed_keys"]
 
 HEALTH_PERIOD_S = 1.0
 STALL_WARN_S = 5.0

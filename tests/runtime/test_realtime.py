@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from services.runtime.settings import from_env
-from services.runtime.shell import Clock
+from services.runtime.trust import Clock
 from tests.support.listener import Listener
 from tests.support.procs import free_port_base, mind_env, start_module, stop_all
 from tests.support.toy import TOY_MIND
